@@ -1,0 +1,35 @@
+//! Kinematics benches: forward kinematics + Jacobian, Hessian, manipulability and its gradient,
+//! singular values, on the paper's 7-joint chain at the example-1 start configuration.
+//!
+//! Log (median per call, `cargo bench --bench kinematics`):
+//! - (filled in from measured runs; see results/benchmarks.md)
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rp_planner::kinematics::{Configuration, manipulability, singular_values};
+use rp_planner::Problem;
+use std::hint::black_box;
+
+const EXAMPLE1_START: [f64; 7] =
+    [2.959956816, 0.0, -0.496848139, -1.859838490, -3.019204306, 1.737450142, 0.678483977];
+
+fn kinematics(c: &mut Criterion) {
+    let problem = Problem::builtin_default().expect("built-in problem is valid");
+    let chain = &problem.robot.chain;
+    let q = chain.joint_vector(&EXAMPLE1_START).expect("7 joints");
+    let configuration = Configuration::new(chain, &q);
+
+    c.bench_function("fk_jacobian", |b| b.iter(|| Configuration::new(chain, black_box(&q))));
+    c.bench_function("hessian", |b| b.iter(|| black_box(&configuration).hessian(chain)));
+    c.bench_function("manipulability", |b| {
+        b.iter(|| manipulability(black_box(configuration.jacobian())))
+    });
+    c.bench_function("jacobian_and_manipulability_gradient", |b| {
+        b.iter(|| Configuration::new(chain, black_box(&q)).manipulability_and_gradient(chain))
+    });
+    c.bench_function("singular_values", |b| {
+        b.iter(|| singular_values(black_box(configuration.jacobian()), 7))
+    });
+}
+
+criterion_group!(benches, kinematics);
+criterion_main!(benches);

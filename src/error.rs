@@ -1,0 +1,72 @@
+//! The crate's error type.
+//!
+//! Errors are for misuse and bad input: a malformed problem file, a joint vector of the wrong
+//! length, an unreachable pose. A solver that stops early is *not* an error; its outcome is a
+//! status carried beside the result.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the library, with the field or step that caused it.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A file could not be read or written.
+    #[error("{path}: {action}", path = path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// What was being done ("cannot read", "cannot write", ...).
+        action: &'static str,
+        /// The operating system's reason.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// A problem file is not valid TOML, or does not match the schema
+    /// (unknown key, wrong type, missing field).
+    #[error("{file}: {field}{at}: {message}", at = line.map(|l| format!(" (line {l})")).unwrap_or_default())]
+    Parse {
+        /// The file name as given by the user, or `<built-in ...>`.
+        file: String,
+        /// Dotted path of the offending field (`robot.joints[2].limits`), or `<document>`.
+        field: String,
+        /// 1-based line of the error, when known.
+        line: Option<usize>,
+        /// What is wrong, on one line.
+        message: String,
+    },
+
+    /// A problem file parsed, but a value is inconsistent or out of range.
+    #[error("{file}: {field}: {reason}")]
+    InvalidField {
+        /// The file name as given by the user, or `<built-in ...>`.
+        file: String,
+        /// Dotted path of the offending field.
+        field: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+
+    /// A vector has the wrong number of entries.
+    #[error("{what} has {input} values, but {required} are required")]
+    SizeMismatch {
+        /// What the vector is ("joint vector", "pose").
+        what: &'static str,
+        /// The number of values given.
+        input: usize,
+        /// The number of values required.
+        required: usize,
+    },
+
+    /// A command-line or batch value could not be understood.
+    #[error("{what}: {reason}")]
+    InvalidInput {
+        /// Which argument, line or column.
+        what: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+/// The crate's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

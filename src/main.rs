@@ -1,0 +1,35 @@
+//! `rp-planner`: the command-line front end. Parses arguments and hands over to `cli::<verb>`.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Trajectory planning for a welding robot and its workpiece positioner.
+#[derive(Debug, Parser)]
+#[command(name = "rp-planner", version, about)]
+struct Arguments {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Forward kinematics, Jacobian, manipulability and singularity analysis at a configuration.
+    Kin(cli::kin::KinArgs),
+}
+
+fn main() -> ExitCode {
+    let arguments = Arguments::parse();
+    let outcome = match arguments.command {
+        Command::Kin(args) => cli::kin::run(&args),
+    };
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,137 @@
+//! Problem files: TOML text → serde spec → validated [`Problem`].
+//!
+//! A problem file holds the robot (inline as `[robot]`, or `robot_file = "..."` relative to the
+//! problem file) and, for the commands that need them, the seam and the controller settings.
+//! Angles in files are in degrees, lengths in the robot's declared `length_unit`; inside the
+//! library angles are in radians.
+
+mod builtin;
+mod parse;
+mod robot_spec;
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+pub use builtin::{BUILTIN_FILES, DEFAULT_PROBLEM, builtin_file};
+pub use robot_spec::{JointSpec, LimitSpec, RobotSpec};
+
+use crate::error::{Error, Result};
+use crate::robot::Robot;
+use parse::{Checker, parse_toml};
+
+/// Where a problem file came from: a path on disk or a file compiled into the binary.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Origin {
+    /// A file on disk.
+    File(PathBuf),
+    /// One of [`BUILTIN_FILES`], by name.
+    Builtin(&'static str),
+}
+
+impl Origin {
+    /// The name used in messages: the path as given, or `<built-in NAME>`.
+    pub fn display_name(&self) -> String {
+        match self {
+            Self::File(path) => path.display().to_string(),
+            Self::Builtin(name) => format!("<built-in {name}>"),
+        }
+    }
+
+    /// Reads the file's text.
+    fn read(&self) -> Result<String> {
+        match self {
+            Self::File(path) => std::fs::read_to_string(path).map_err(|source| Error::Io {
+                path: path.clone(),
+                action: "cannot read",
+                source,
+            }),
+            Self::Builtin(name) => Ok(builtin_file(name).unwrap_or_default().to_string()),
+        }
+    }
+
+    /// The origin of a file named `relative` beside this one.
+    fn sibling(&self, relative: &str, check: Checker<'_>, field: &str) -> Result<Origin> {
+        match self {
+            Self::File(path) => {
+                let dir = path.parent().unwrap_or_else(|| Path::new(""));
+                Ok(Self::File(dir.join(relative)))
+            }
+            Self::Builtin(_) => BUILTIN_FILES
+                .iter()
+                .find(|(name, _)| *name == relative)
+                .map(|(name, _)| Self::Builtin(name))
+                .ok_or_else(|| check.error(field, format!("no built-in file named `{relative}`"))),
+        }
+    }
+}
+
+/// The whole problem file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemSpec {
+    /// The robot, inline.
+    pub robot: Option<RobotSpec>,
+    /// Or a file (relative to this one) whose `[robot]` section is the robot.
+    pub robot_file: Option<String>,
+}
+
+/// A file that holds only a robot, as read through `robot_file`.
+#[derive(Debug, Clone, Deserialize)]
+struct RobotFileSpec {
+    robot: RobotSpec,
+    // A robot file may itself be a full problem; only its robot is used.
+    #[serde(flatten)]
+    _rest: toml::Table,
+}
+
+/// A validated problem: every value finite, every range consistent, angles in rad.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// Where it was read from.
+    pub origin: Origin,
+    /// The robot–positioner chain and its limits.
+    pub robot: Robot,
+}
+
+impl Problem {
+    /// Reads and validates a problem file from disk.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        Self::load(Origin::File(path.to_path_buf()))
+    }
+
+    /// The built-in default problem (the paper's robot–positioner system).
+    pub fn builtin_default() -> Result<Self> {
+        Self::load(Origin::Builtin(DEFAULT_PROBLEM))
+    }
+
+    /// Reads and validates the problem at `origin`.
+    pub fn load(origin: Origin) -> Result<Self> {
+        let text = origin.read()?;
+        Self::from_text(&text, origin)
+    }
+
+    /// Validates problem-file `text` that came from `origin` (used to resolve `robot_file`).
+    pub fn from_text(text: &str, origin: Origin) -> Result<Self> {
+        let file = origin.display_name();
+        let check = Checker { file: &file };
+        let spec: ProblemSpec = parse_toml(text, &file)?;
+        let robot = match (&spec.robot, &spec.robot_file) {
+            (Some(robot), None) => robot.validate(check, "robot")?,
+            (None, Some(relative)) => {
+                let robot_origin = origin.sibling(relative, check, "robot_file")?;
+                let robot_name = robot_origin.display_name();
+                let robot_text = robot_origin.read()?;
+                let robot_spec: RobotFileSpec = parse_toml(&robot_text, &robot_name)?;
+                robot_spec.robot.validate(Checker { file: &robot_name }, "robot")?
+            }
+            (Some(_), Some(_)) => {
+                return Err(check.error("robot_file", "give either [robot] or robot_file, not both"));
+            }
+            (None, None) => {
+                return Err(check.error("robot", "missing: give a [robot] section or robot_file"));
+            }
+        };
+        Ok(Self { origin, robot })
+    }
+}

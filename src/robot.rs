@@ -1,0 +1,100 @@
+//! The validated robot model: a DH chain with named joints and their limits.
+
+use crate::error::Result;
+use crate::kinematics::{Chain, Configuration, JointKind, SingularStateCheck, paper_singular_states};
+use crate::units::LengthUnit;
+
+/// Position, rate, acceleration and jerk limits of one joint, in rad (revolute) or length unit
+/// (prismatic) and their time derivatives (per s, s², s³).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// Lowest position (rad / length unit).
+    pub min: f64,
+    /// Highest position (rad / length unit).
+    pub max: f64,
+    /// Largest |rate| (rad/s / length unit/s).
+    pub velocity: f64,
+    /// Largest |acceleration| (rad/s² / length unit/s²).
+    pub acceleration: f64,
+    /// Largest |jerk| (rad/s³ / length unit/s³).
+    pub jerk: f64,
+}
+
+/// One joint of the chain, as the problem file names it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    /// The joint's name (unique within the robot).
+    pub name: String,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
+    /// Whether the joint belongs to the workpiece positioner (rather than the arm).
+    pub positioner: bool,
+    /// Its limits.
+    pub limits: JointLimits,
+}
+
+/// A robot–positioner system as one serial chain, base (table) frame first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    /// Human-readable name.
+    pub name: String,
+    /// Unit of every length of this robot.
+    pub length_unit: LengthUnit,
+    /// The DH chain.
+    pub chain: Chain,
+    /// The joints, in chain order.
+    pub joints: Vec<Joint>,
+}
+
+impl Robot {
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        self.chain.dof()
+    }
+
+    /// The kinematics at `q` (rad / length unit); fails when `q` has the wrong length.
+    pub fn configuration(&self, q: &[f64]) -> Result<Configuration> {
+        Ok(Configuration::new(&self.chain, &self.chain.joint_vector(q)?))
+    }
+
+    /// A length that sets the scale of the robot: the sum of |a| and |d| over the DH rows
+    /// (length unit), at least 1.
+    pub fn length_scale(&self) -> f64 {
+        self.chain.rows().iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(1.0)
+    }
+
+    /// The joints the paper's singular states refer to, as 0-based indices `(table, waist,
+    /// roll)`: the first positioner joint, the first arm joint and the last joint. `None` when
+    /// the robot has no positioner joint, no arm joint, or the last joint is not a revolute arm
+    /// joint.
+    pub fn singular_state_axes(&self) -> Option<(usize, usize, usize)> {
+        let table = self.joints.iter().position(|j| j.positioner)?;
+        let waist = self.joints.iter().position(|j| !j.positioner)?;
+        let roll = self.dof() - 1;
+        let last = &self.joints[roll];
+        let revolute = |i: usize| self.joints[i].kind == JointKind::Revolute;
+        (!last.positioner && roll != waist && revolute(table) && revolute(waist) && revolute(roll))
+            .then_some((table, waist, roll))
+    }
+
+    /// How close `configuration` is to each of the paper's singular states, or `None` when the
+    /// robot does not have the roles those states refer to.
+    pub fn singular_states(&self, configuration: &Configuration) -> Option<[SingularStateCheck; 3]> {
+        let (table, waist, roll) = self.singular_state_axes()?;
+        Some(paper_singular_states(configuration.frames(), table, waist, roll, self.length_scale()))
+    }
+
+    /// Names of the joints that violate their position limits at `q`, with the amount
+    /// (rad / length unit, positive).
+    pub fn position_limit_violations(&self, q: &[f64]) -> Vec<(usize, f64)> {
+        self.joints
+            .iter()
+            .zip(q)
+            .enumerate()
+            .filter_map(|(i, (joint, &value))| {
+                let excess = (joint.limits.min - value).max(value - joint.limits.max);
+                (excess > 0.0).then_some((i, excess))
+            })
+            .collect()
+    }
+}
