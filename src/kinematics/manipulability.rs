@@ -1,6 +1,6 @@
 //! Yoshikawa's manipulability measure and its analytic gradient.
 
-use nalgebra::Matrix6;
+use nalgebra::{Cholesky, Matrix6, U6};
 
 use super::{Hessian, Jacobian, JointVector};
 
@@ -12,11 +12,19 @@ const CHOLESKY_PIVOT_RATIO: f64 = 1e-6;
 ///
 /// `w = 0` exactly when `rank J < 6`; for chains with fewer than six joints it is always 0.
 pub fn manipulability(j: &Jacobian) -> f64 {
-    let gram: Matrix6<f64> = j * j.transpose();
-    match gram.cholesky() {
+    match well_conditioned_cholesky(j) {
         Some(chol) => chol.l_dirty().diagonal().product(),
         None => j.svd(false, false).singular_values.product(),
     }
+}
+
+/// The Cholesky factor of `J Jᵀ`, unless it fails or its pivots spread by more than
+/// `1 / CHOLESKY_PIVOT_RATIO`.
+fn well_conditioned_cholesky(j: &Jacobian) -> Option<Cholesky<f64, U6>> {
+    let gram: Matrix6<f64> = j * j.transpose();
+    let chol = gram.cholesky()?;
+    let pivots = chol.l_dirty().diagonal();
+    (pivots.min() > CHOLESKY_PIVOT_RATIO * pivots.max()).then_some(chol)
 }
 
 /// `w` and `∂w/∂q` (length³/rad per entry, padded), from the Jacobian and its Hessian.
@@ -28,17 +36,13 @@ pub fn manipulability(j: &Jacobian) -> f64 {
 pub fn manipulability_and_gradient(j: &Jacobian, h: &Hessian) -> (f64, JointVector) {
     let n = h.dof();
     let mut gradient = JointVector::zeros();
-    let gram: Matrix6<f64> = j * j.transpose();
-    if let Some(chol) = gram.cholesky() {
-        let pivots = chol.l_dirty().diagonal();
-        if pivots.min() > CHOLESKY_PIVOT_RATIO * pivots.max() {
-            let w = pivots.product();
-            let weights = chol.solve(j);
-            for (i, g) in gradient.iter_mut().enumerate().take(n) {
-                *g = w * weights.dot(h.slice(i));
-            }
-            return (w, gradient);
+    if let Some(chol) = well_conditioned_cholesky(j) {
+        let w = chol.l_dirty().diagonal().product();
+        let weights = chol.solve(j);
+        for (i, g) in gradient.iter_mut().enumerate().take(n) {
+            *g = w * weights.dot(h.slice(i));
         }
+        return (w, gradient);
     }
     let svd = j.svd(true, true);
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {

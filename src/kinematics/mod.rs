@@ -24,7 +24,7 @@ pub use forward::{Frame, Frames, forward_kinematics};
 pub use hessian::{Hessian, hessian};
 pub use jacobian::{Jacobian, jacobian};
 pub use manipulability::{manipulability, manipulability_and_gradient};
-pub use pose::{Pose, euler_zyx, rotation_from_euler_zyx};
+pub use pose::{Pose, euler_zyx, rotation_from_euler_zyx, rotation_vector};
 pub use singular_states::{
     NEAR_ANGLE_RAD, NEAR_DISTANCE_FRACTION, PaperSingularState, SingularStateCheck,
     paper_singular_states,

@@ -1,6 +1,6 @@
 //! Tool poses and the ZYX Euler angles used in problem files.
 
-use nalgebra::{Rotation3, Vector3};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 use super::Frame;
 
@@ -52,4 +52,22 @@ pub fn euler_zyx(rotation: &Rotation3<f64>) -> [f64; 3] {
     } else {
         [(-r[(0, 1)]).atan2(r[(1, 1)]), beta, 0.0]
     }
+}
+
+/// The rotation vector (unit axis times angle in `[0, π]`, rad) of `rotation`.
+///
+/// Computed as `2 atan2(|v|, w)` from the quaternion, which stays accurate for tiny angles where
+/// `acos`-based formulas lose half their digits.
+pub fn rotation_vector(rotation: &Rotation3<f64>) -> Vector3<f64> {
+    let quaternion = UnitQuaternion::from_rotation_matrix(rotation);
+    let (w, v) = if quaternion.w < 0.0 {
+        (-quaternion.w, -quaternion.imag())
+    } else {
+        (quaternion.w, quaternion.imag())
+    };
+    let s = v.norm();
+    if s == 0.0 {
+        return Vector3::zeros();
+    }
+    v * (2.0 * s.atan2(w) / s)
 }

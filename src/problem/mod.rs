@@ -8,6 +8,7 @@
 mod builtin;
 mod parse;
 mod robot_spec;
+mod start_spec;
 
 use std::path::{Path, PathBuf};
 
@@ -15,6 +16,7 @@ use serde::Deserialize;
 
 pub use builtin::{BUILTIN_FILES, DEFAULT_PROBLEM, builtin_file};
 pub use robot_spec::{JointSpec, LimitSpec, RobotSpec};
+pub use start_spec::{StartRule, StartSpec};
 
 use crate::error::{Error, Result};
 use crate::robot::Robot;
@@ -74,6 +76,8 @@ pub struct ProblemSpec {
     pub robot: Option<RobotSpec>,
     /// Or a file (relative to this one) whose `[robot]` section is the robot.
     pub robot_file: Option<String>,
+    /// Where a run starts.
+    pub start: Option<StartSpec>,
 }
 
 /// A file that holds only a robot, as read through `robot_file`.
@@ -92,6 +96,8 @@ pub struct Problem {
     pub origin: Origin,
     /// The robot–positioner chain and its limits.
     pub robot: Robot,
+    /// Where a run starts, when the file says.
+    pub start: Option<StartRule>,
 }
 
 impl Problem {
@@ -132,6 +138,7 @@ impl Problem {
                 return Err(check.error("robot", "missing: give a [robot] section or robot_file"));
             }
         };
-        Ok(Self { origin, robot })
+        let start = spec.start.as_ref().map(|s| s.validate(check, &robot)).transpose()?;
+        Ok(Self { origin, robot, start })
     }
 }

@@ -1,0 +1,55 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rp_planner::kinematics::{Chain, DhRow, JointKind};
+use rp_planner::{JointVector, Problem, Robot};
+
+/// The paper's start configuration of example 1 (rad), from `shared/paper/NOTES.md`.
+pub const EXAMPLE1_START: [f64; 7] =
+    [2.959956816, 0.0, -0.496848139, -1.859838490, -3.019204306, 1.737450142, 0.678483977];
+
+/// The built-in paper robot.
+pub fn paper_robot() -> Robot {
+    Problem::builtin_default().expect("built-in problem is valid").robot
+}
+
+/// A seeded random generator, so that failures reproduce.
+pub fn rng(seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed)
+}
+
+/// A random joint vector with every entry in `[-range, range]`.
+pub fn random_q(rng: &mut ChaCha8Rng, dof: usize, range: f64) -> JointVector {
+    let mut q = JointVector::zeros();
+    for value in q.iter_mut().take(dof) {
+        *value = rng.random_range(-range..range);
+    }
+    q
+}
+
+/// A random chain of `dof` joints, some prismatic when `with_prismatic`.
+pub fn random_chain(rng: &mut ChaCha8Rng, dof: usize, with_prismatic: bool) -> Chain {
+    let rows: Vec<DhRow> = (0..dof)
+        .map(|_| DhRow {
+            a: rng.random_range(-1.0..1.0),
+            alpha: rng.random_range(-3.0..3.0),
+            d: rng.random_range(-1.0..1.0),
+            theta_offset: rng.random_range(-3.0..3.0),
+            kind: if with_prismatic && rng.random_bool(0.3) {
+                JointKind::Prismatic
+            } else {
+                JointKind::Revolute
+            },
+        })
+        .collect();
+    Chain::new(&rows).expect("valid chain")
+}
+
+/// Asserts `|a - b| <= tolerance · max(1, |a|, |b|)`.
+#[track_caller]
+pub fn assert_close(a: f64, b: f64, tolerance: f64, what: &str) {
+    let scale = 1f64.max(a.abs()).max(b.abs());
+    assert!((a - b).abs() <= tolerance * scale, "{what}: {a} vs {b} (tolerance {tolerance})");
+}
