@@ -4,7 +4,7 @@ use serde::Deserialize;
 
 use super::parse::Checker;
 use crate::error::Result;
-use crate::kinematics::{JointKind, JointVector};
+use crate::kinematics::{JointKind, JointVector, Pose};
 use crate::robot::Robot;
 
 /// `[start]` as written.
@@ -21,6 +21,16 @@ pub struct StartSpec {
 pub enum StartRule {
     /// Start exactly here (rad / length unit, padded), already checked against the limits.
     Joints(JointVector),
+}
+
+impl StartRule {
+    /// The start configuration (rad / length unit, padded) for a path whose first tool pose is
+    /// `first_pose`.
+    pub fn resolve(&self, _robot: &Robot, _first_pose: &Pose) -> Result<JointVector> {
+        match self {
+            Self::Joints(q) => Ok(*q),
+        }
+    }
 }
 
 impl StartSpec {
