@@ -1,10 +1,12 @@
 //! Kinematics benches: forward kinematics + Jacobian, Hessian, manipulability and its gradient,
 //! singular values, on the paper's 7-joint chain at the example-1 start configuration.
 //!
-//! Log (median per call, `cargo bench --bench kinematics`):
-//! - (filled in from measured runs; see results/benchmarks.md)
+//! Log (median per call, `cargo bench --bench kinematics`, which also rewrites its section of
+//! `results/benchmarks.md`):
 
-use criterion::{Criterion, criterion_group, criterion_main};
+mod support;
+
+use criterion::Criterion;
 use rp_planner::kinematics::{Configuration, manipulability, singular_values};
 use rp_planner::Problem;
 use std::hint::black_box;
@@ -31,5 +33,17 @@ fn kinematics(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, kinematics);
-criterion_main!(benches);
+const IDS: &[&str] = &[
+    "fk_jacobian",
+    "hessian",
+    "manipulability",
+    "jacobian_and_manipulability_gradient",
+    "singular_values",
+];
+
+fn main() {
+    let mut criterion = Criterion::default().configure_from_args();
+    kinematics(&mut criterion);
+    criterion.final_summary();
+    support::record_results("kinematics", IDS);
+}

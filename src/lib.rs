@@ -23,6 +23,7 @@
 
 pub mod error;
 pub mod kinematics;
+pub mod output;
 pub mod problem;
 pub mod robot;
 pub mod units;

@@ -1,0 +1,40 @@
+//! Writing output files atomically: a failed or interrupted write leaves no partial file.
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// Writes `path` by filling a temporary file in the same directory with `fill` and renaming it
+/// into place once `fill` has succeeded. On any error the temporary file is removed and
+/// `path` is left as it was.
+pub fn write_atomically<F>(path: &Path, fill: F) -> Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> Result<()>,
+{
+    let io_error = |action: &'static str| {
+        move |source| Error::Io { path: path.to_path_buf(), action, source }
+    };
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let mut temporary = tempfile::NamedTempFile::new_in(dir).map_err(io_error("cannot create"))?;
+    {
+        let mut buffered = std::io::BufWriter::new(temporary.as_file_mut());
+        fill(&mut buffered)?;
+        buffered.flush().map_err(io_error("cannot write"))?;
+    }
+    temporary.as_file().sync_all().map_err(io_error("cannot write"))?;
+    temporary.persist(path).map_err(|e| Error::Io { path: path.to_path_buf(), action: "cannot write", source: e.error })?;
+    Ok(())
+}
+
+/// Creates `dir` and its parents if needed, with an error naming it.
+pub fn create_output_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+        path: dir.to_path_buf(),
+        action: "cannot create output directory",
+        source,
+    })
+}
