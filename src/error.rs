@@ -66,6 +66,23 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+
+    /// A computed value is NaN or infinite; nothing is written for the run.
+    #[error("step {step}: {what} is not finite")]
+    NonFinite {
+        /// The control step at which it happened (0-based).
+        step: usize,
+        /// Which quantity ("qd of joint 3", "manipulability").
+        what: String,
+    },
+
+    /// The QP solver could not be set up (bad settings or data shape); a failed *solve* is a
+    /// step status, not this error.
+    #[error("QP solver setup: {reason}")]
+    SolverSetup {
+        /// The solver's message.
+        reason: String,
+    },
 }
 
 /// The crate's result type.

@@ -21,11 +21,17 @@
 //! analytic gradient `∂w/∂q_i = w · tr(Jᵀ (J Jᵀ)⁻¹ ∂J/∂q_i)` are pure functions of `q`, computed
 //! without heap allocation (see [`kinematics`]).
 
+pub mod controller;
 pub mod error;
 pub mod kinematics;
+pub mod limits;
 pub mod output;
+pub mod planner;
 pub mod problem;
 pub mod robot;
+pub mod seam;
+pub mod task;
+pub mod trajectory;
 pub mod units;
 
 pub use error::{Error, Result};
@@ -33,3 +39,7 @@ pub use kinematics::{Chain, Configuration, DhRow, Jacobian, JointKind, JointVect
 pub use problem::{Origin, Problem};
 pub use robot::{Joint, JointLimits, Robot};
 pub use units::LengthUnit;
+pub use controller::{Controller, ControllerKind, ControllerSettings};
+pub use planner::plan;
+pub use seam::{Seam, TaskMode};
+pub use trajectory::{Summary, Trajectory};

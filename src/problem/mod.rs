@@ -6,8 +6,11 @@
 //! library angles are in radians.
 
 mod builtin;
+mod controller_spec;
+mod limits_spec;
 mod parse;
 mod robot_spec;
+mod seam_spec;
 mod start_spec;
 
 use std::path::{Path, PathBuf};
@@ -16,10 +19,14 @@ use serde::Deserialize;
 
 pub use builtin::{BUILTIN_FILES, DEFAULT_PROBLEM, builtin_file};
 pub use robot_spec::{JointSpec, LimitSpec, RobotSpec};
+pub use limits_spec::LimitsSpec;
+pub use seam_spec::SeamSpec;
 pub use start_spec::{StartRule, StartSpec};
 
+use crate::controller::ControllerSettings;
 use crate::error::{Error, Result};
 use crate::robot::Robot;
+use crate::seam::Seam;
 use parse::{Checker, parse_toml};
 
 /// Where a problem file came from: a path on disk or a file compiled into the binary.
@@ -78,6 +85,13 @@ pub struct ProblemSpec {
     pub robot_file: Option<String>,
     /// Where a run starts.
     pub start: Option<StartSpec>,
+    /// The path to follow.
+    pub seam: Option<SeamSpec>,
+    /// Controller settings; every field has a default.
+    #[serde(default)]
+    pub controller: ControllerSettings,
+    /// Overrides of the robot's rate limits, for every joint.
+    pub limits: Option<LimitsSpec>,
 }
 
 /// A file that holds only a robot, as read through `robot_file`.
@@ -98,6 +112,10 @@ pub struct Problem {
     pub robot: Robot,
     /// Where a run starts, when the file says.
     pub start: Option<StartRule>,
+    /// The seam to follow, when the file has one.
+    pub seam: Option<Seam>,
+    /// Controller settings (defaults where the file says nothing).
+    pub controller: ControllerSettings,
 }
 
 impl Problem {
@@ -122,7 +140,7 @@ impl Problem {
         let file = origin.display_name();
         let check = Checker { file: &file };
         let spec: ProblemSpec = parse_toml(text, &file)?;
-        let robot = match (&spec.robot, &spec.robot_file) {
+        let mut robot = match (&spec.robot, &spec.robot_file) {
             (Some(robot), None) => robot.validate(check, "robot")?,
             (None, Some(relative)) => {
                 let robot_origin = origin.sibling(relative, check, "robot_file")?;
@@ -138,7 +156,12 @@ impl Problem {
                 return Err(check.error("robot", "missing: give a [robot] section or robot_file"));
             }
         };
+        if let Some(limits) = &spec.limits {
+            limits.apply(check, &mut robot)?;
+        }
         let start = spec.start.as_ref().map(|s| s.validate(check, &robot)).transpose()?;
-        Ok(Self { origin, robot, start })
+        let seam = spec.seam.as_ref().map(|s| s.validate(check)).transpose()?;
+        spec.controller.validate(check)?;
+        Ok(Self { origin, robot, start, seam, controller: spec.controller })
     }
 }
