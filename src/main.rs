@@ -18,12 +18,15 @@ struct Arguments {
 enum Command {
     /// Forward kinematics, Jacobian, manipulability and singularity analysis at a configuration.
     Kin(cli::kin::KinArgs),
+    /// Follow the problem's seam with a controller and write the per-step CSV.
+    Run(cli::run::RunArgs),
 }
 
 fn main() -> ExitCode {
     let arguments = Arguments::parse();
     let outcome = match arguments.command {
         Command::Kin(args) => cli::kin::run(&args),
+        Command::Run(args) => cli::run::run(&args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

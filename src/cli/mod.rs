@@ -1,6 +1,7 @@
 //! One module per subcommand; shared argument handling here.
 
 pub mod kin;
+pub mod run;
 
 use std::path::Path;
 

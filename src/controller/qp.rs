@@ -64,6 +64,10 @@ pub struct QpSettings {
     pub max_iterations: u32,
     /// Clarabel's absolute and relative gap and feasibility tolerance. Default 1e-8.
     pub tolerance: f64,
+    /// Clarabel's iterative refinement of every KKT solve. Default false: on this small,
+    /// regularised program it costs about a third of the solve time, and the solver's
+    /// termination test, on the true residuals, certifies `tolerance` either way.
+    pub iterative_refinement: bool,
 }
 
 impl Default for QpSettings {
@@ -77,6 +81,7 @@ impl Default for QpSettings {
             acceleration_limits: false,
             max_iterations: 50,
             tolerance: 1e-8,
+            iterative_refinement: false,
         }
     }
 }
@@ -99,6 +104,7 @@ impl QpSettings {
             .tol_gap_abs(self.tolerance)
             .tol_gap_rel(self.tolerance)
             .tol_feas(self.tolerance)
+            .iterative_refinement_enable(self.iterative_refinement)
             .build()
             .map_err(|e| Error::SolverSetup { reason: e.to_string() })
     }

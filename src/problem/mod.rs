@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-pub use builtin::{BUILTIN_FILES, DEFAULT_PROBLEM, builtin_file};
+pub use builtin::{BUILTIN_FILES, DEFAULT_PROBLEM, DEFAULT_RUN_PROBLEM, builtin_file};
 pub use robot_spec::{JointSpec, LimitSpec, RobotSpec};
 pub use limits_spec::LimitsSpec;
 pub use seam_spec::SeamSpec;

@@ -1,0 +1,61 @@
+//! Controller benches on the paper's example 1 (built-in `paper_example1.toml`): one step of
+//! each controller at the example-1 start (kinematics, gradient and solve; the QP's solver
+//! built beforehand and reused, as in a run), and a whole 400-step run of each (controller
+//! construction, every step and the records).
+//!
+//! `cargo bench --bench controllers` also rewrites its section of `results/benchmarks.md`.
+//!
+//! Log:
+//! - LOG_PLACEHOLDER
+
+mod support;
+
+use criterion::Criterion;
+use rp_planner::controller::{ControllerKind, StepInput, build_controller};
+use rp_planner::kinematics::JointVector;
+use rp_planner::planner::seam_and_start;
+use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
+use rp_planner::{Problem, plan};
+use std::hint::black_box;
+
+fn controllers(c: &mut Criterion) {
+    let problem = Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM)).expect("built-in problem is valid");
+    let (seam, start) = seam_and_start(&problem).expect("example 1 has a seam and a start");
+    let desired = seam.desired_pose(1);
+    let previous_rate = JointVector::zeros();
+    let input = StepInput {
+        chain: &problem.robot.chain,
+        q: &start,
+        previous_rate: &previous_rate,
+        desired: &desired,
+        dt: seam.dt(),
+    };
+    for kind in ControllerKind::ALL {
+        let mut controller =
+            build_controller(kind, &problem.robot, seam.task(), &problem.controller).expect("controller builds");
+        // The first step builds the QP solver; a run reuses it for every later step.
+        controller.step(&input);
+        c.bench_function(&format!("{kind}_step"), |b| b.iter(|| controller.step(black_box(&input))));
+    }
+    for kind in ControllerKind::ALL {
+        c.bench_function(&format!("{kind}_run_400_steps"), |b| {
+            b.iter(|| plan(black_box(&problem), kind).expect("example 1 runs"))
+        });
+    }
+}
+
+const IDS: &[&str] = &[
+    "pinv_step",
+    "projection_step",
+    "qp_step",
+    "pinv_run_400_steps",
+    "projection_run_400_steps",
+    "qp_run_400_steps",
+];
+
+fn main() {
+    let mut criterion = Criterion::default().configure_from_args();
+    controllers(&mut criterion);
+    criterion.final_summary();
+    support::record_results("controllers", IDS);
+}
