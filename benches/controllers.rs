@@ -19,7 +19,8 @@ use rp_planner::{Problem, plan};
 use std::hint::black_box;
 
 fn controllers(c: &mut Criterion) {
-    let problem = Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM)).expect("built-in problem is valid");
+    let problem =
+        Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM)).expect("built-in problem is valid");
     let (seam, start) = seam_and_start(&problem).expect("example 1 has a seam and a start");
     let desired = seam.desired_pose(1);
     let previous_rate = JointVector::zeros();
@@ -32,10 +33,13 @@ fn controllers(c: &mut Criterion) {
     };
     for kind in ControllerKind::ALL {
         let mut controller =
-            build_controller(kind, &problem.robot, seam.task(), &problem.controller).expect("controller builds");
+            build_controller(kind, &problem.robot, seam.task(), &problem.controller)
+                .expect("controller builds");
         // The first step builds the QP solver; a run reuses it for every later step.
         controller.step(&input);
-        c.bench_function(&format!("{kind}_step"), |b| b.iter(|| controller.step(black_box(&input))));
+        c.bench_function(&format!("{kind}_step"), |b| {
+            b.iter(|| controller.step(black_box(&input)))
+        });
     }
     for kind in ControllerKind::ALL {
         c.bench_function(&format!("{kind}_run_400_steps"), |b| {

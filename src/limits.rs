@@ -33,7 +33,10 @@ pub struct VelocityDamper {
 
 impl Default for VelocityDamper {
     fn default() -> Self {
-        Self { influence_distance_deg: 10.0, safety_distance_deg: 0.5 }
+        Self {
+            influence_distance_deg: 10.0,
+            safety_distance_deg: 0.5,
+        }
     }
 }
 
@@ -99,9 +102,17 @@ impl JointLimitSet {
 
     /// The rate bounds at `q` for a step of `dt` (s); with `previous_rate`, also the
     /// acceleration bounds around it.
-    pub fn rate_bounds(&self, q: &JointVector, previous_rate: Option<&JointVector>, dt: f64) -> RateBounds {
-        let mut bounds =
-            RateBounds { lower: JointVector::zeros(), upper: JointVector::zeros(), acceleration_relaxed: false };
+    pub fn rate_bounds(
+        &self,
+        q: &JointVector,
+        previous_rate: Option<&JointVector>,
+        dt: f64,
+    ) -> RateBounds {
+        let mut bounds = RateBounds {
+            lower: JointVector::zeros(),
+            upper: JointVector::zeros(),
+            acceleration_relaxed: false,
+        };
         for j in 0..self.dof {
             let velocity = self.velocity[j];
             let towards_min = self.approach_rate(q[j] - self.min[j], j, dt);

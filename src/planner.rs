@@ -31,15 +31,26 @@ pub fn seam_and_start(problem: &Problem) -> Result<(&Seam, JointVector)> {
         field: field.to_string(),
         reason: format!("missing: `run` needs {what}"),
     };
-    let seam = problem.seam.as_ref().ok_or_else(|| missing("seam", "a [seam] section"))?;
-    let rule = problem.start.as_ref().ok_or_else(|| missing("start", "a [start] section"))?;
+    let seam = problem
+        .seam
+        .as_ref()
+        .ok_or_else(|| missing("seam", "a [seam] section"))?;
+    let rule = problem
+        .start
+        .as_ref()
+        .ok_or_else(|| missing("start", "a [start] section"))?;
     let start = rule.resolve(&problem.robot, &seam.first_pose())?;
     Ok((seam, start))
 }
 
 /// Follows `seam` from `start` with `controller`; fails with [`Error::NonFinite`] at the
 /// first step whose rate is not finite.
-pub fn follow_seam(robot: &Robot, seam: &Seam, start: &JointVector, controller: &mut dyn Controller) -> Result<Trajectory> {
+pub fn follow_seam(
+    robot: &Robot,
+    seam: &Seam,
+    start: &JointVector,
+    controller: &mut dyn Controller,
+) -> Result<Trajectory> {
     let chain = &robot.chain;
     let n = robot.dof();
     let steps = seam.step_count();
@@ -49,8 +60,11 @@ pub fn follow_seam(robot: &Robot, seam: &Seam, start: &JointVector, controller: 
     let mut previous_rate = JointVector::zeros();
     for k in 0..=steps {
         let configuration = Configuration::new(chain, &q);
-        let (position_error, orientation_error) =
-            tracking_error(seam.task(), &configuration.tool_pose(), &seam.desired_pose(k));
+        let (position_error, orientation_error) = tracking_error(
+            seam.task(),
+            &configuration.tool_pose(),
+            &seam.desired_pose(k),
+        );
         let mut record = StepRecord {
             step: k,
             time: k as f64 * dt,
@@ -67,12 +81,21 @@ pub fn follow_seam(robot: &Robot, seam: &Seam, start: &JointVector, controller: 
         };
         if k < steps {
             let desired = seam.desired_pose(k + 1);
-            let input = StepInput { chain, q: &q, previous_rate: &previous_rate, desired: &desired, dt };
+            let input = StepInput {
+                chain,
+                q: &q,
+                previous_rate: &previous_rate,
+                desired: &desired,
+                dt,
+            };
             let started = Instant::now();
             let output = controller.step(&input);
             record.solve_us = started.elapsed().as_secs_f64() * 1e6;
             if let Some(j) = (0..n).find(|&j| !output.rate[j].is_finite()) {
-                return Err(Error::NonFinite { step: k, what: format!("the rate of joint {}", j + 1) });
+                return Err(Error::NonFinite {
+                    step: k,
+                    what: format!("the rate of joint {}", j + 1),
+                });
             }
             record.rate = output.rate;
             record.task_residual = output.task_residual;
@@ -83,5 +106,8 @@ pub fn follow_seam(robot: &Robot, seam: &Seam, start: &JointVector, controller: 
         }
         records.push(record);
     }
-    Ok(Trajectory { controller: controller.kind(), records })
+    Ok(Trajectory {
+        controller: controller.kind(),
+        records,
+    })
 }

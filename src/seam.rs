@@ -74,7 +74,12 @@ pub enum SeamDefect {
 impl Seam {
     /// A seam through `waypoints` (tool poses in the base frame), travelled at `speed`
     /// (length unit/s, positive) and sampled every `dt` (s, positive).
-    pub fn new(waypoints: &[Pose], speed: f64, dt: f64, task: TaskMode) -> Result<Self, SeamDefect> {
+    pub fn new(
+        waypoints: &[Pose],
+        speed: f64,
+        dt: f64,
+        task: TaskMode,
+    ) -> Result<Self, SeamDefect> {
         let (true, Some(last)) = (waypoints.len() >= 2, waypoints.last()) else {
             return Err(SeamDefect::TooFewPoints);
         };
@@ -91,10 +96,23 @@ impl Seam {
             if turn.norm() > MAX_SEGMENT_ROTATION_RAD {
                 return Err(SeamDefect::RotationTooLarge(i + 1, turn.norm()));
             }
-            segments.push(Segment { start, displacement, turn, offset, length });
+            segments.push(Segment {
+                start,
+                displacement,
+                turn,
+                offset,
+                length,
+            });
             offset += length;
         }
-        Ok(Self { segments, last: *last, length: offset, speed, dt, task })
+        Ok(Self {
+            segments,
+            last: *last,
+            length: offset,
+            speed,
+            dt,
+            task,
+        })
     }
 
     /// Total length of the position polyline (length unit).
@@ -123,7 +141,11 @@ impl Seam {
     pub fn step_count(&self) -> usize {
         let steps = self.length / self.speed / self.dt;
         let nearest = steps.round();
-        let steps = if (steps - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { steps.ceil() };
+        let steps = if (steps - nearest).abs() <= 1e-9 * nearest.max(1.0) {
+            nearest
+        } else {
+            steps.ceil()
+        };
         (steps as usize).max(1)
     }
 
@@ -138,7 +160,10 @@ impl Seam {
             return self.last;
         }
         let s = s.max(0.0);
-        let index = self.segments.partition_point(|segment| segment.offset <= s).saturating_sub(1);
+        let index = self
+            .segments
+            .partition_point(|segment| segment.offset <= s)
+            .saturating_sub(1);
         let segment = &self.segments[index];
         let fraction = ((s - segment.offset) / segment.length).clamp(0.0, 1.0);
         Pose {

@@ -37,7 +37,9 @@ impl Task {
         let tool = configuration.tool_pose();
         let j = configuration.jacobian();
         let mut error = Vector6::zeros();
-        error.fixed_rows_mut::<3>(0).copy_from(&(desired.position - tool.position));
+        error
+            .fixed_rows_mut::<3>(0)
+            .copy_from(&(desired.position - tool.position));
         let mut jacobian = *j;
         match mode {
             TaskMode::Pose => {
@@ -50,12 +52,18 @@ impl Task {
                 let angular = j.fixed_rows::<3>(3);
                 for (row, axis) in [axes.column(0), axes.column(1)].iter().enumerate() {
                     error[3 + row] = axis.dot(&turn);
-                    jacobian.row_mut(3 + row).copy_from(&(axis.transpose() * angular));
+                    jacobian
+                        .row_mut(3 + row)
+                        .copy_from(&(axis.transpose() * angular));
                 }
                 jacobian.row_mut(5).fill(0.0);
             }
         }
-        Self { error, jacobian, dimension: mode.dimension() }
+        Self {
+            error,
+            jacobian,
+            dimension: mode.dimension(),
+        }
     }
 }
 
@@ -72,7 +80,11 @@ pub fn approach_error(approach: &Vector3<f64>, desired: &Vector3<f64>) -> Vector
     if angle < 1.0 {
         return Vector3::zeros();
     }
-    let helper = if approach.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let helper = if approach.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     approach.cross(&helper).normalize() * angle
 }
 

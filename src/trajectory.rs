@@ -129,27 +129,49 @@ impl Trajectory {
             }
             sum += record.manipulability;
             summary.max_position_error = summary.max_position_error.max(record.position_error);
-            summary.max_orientation_error = summary.max_orientation_error.max(record.orientation_error);
+            summary.max_orientation_error =
+                summary.max_orientation_error.max(record.orientation_error);
             summary.max_task_residual = summary.max_task_residual.max(record.task_residual);
             for (j, joint) in robot.joints.iter().enumerate() {
                 let limits = &joint.limits;
                 let q = record.q[j];
                 let allowance = |limit: f64| LIMIT_TOLERANCE * limit.abs().max(1.0);
-                summary.position_violations.add(limits.min - q, allowance(limits.min), j, record.step);
-                summary.position_violations.add(q - limits.max, allowance(limits.max), j, record.step);
+                summary.position_violations.add(
+                    limits.min - q,
+                    allowance(limits.min),
+                    j,
+                    record.step,
+                );
+                summary.position_violations.add(
+                    q - limits.max,
+                    allowance(limits.max),
+                    j,
+                    record.step,
+                );
                 let excess = record.rate[j].abs() - limits.velocity;
-                summary.rate_violations.add(excess, allowance(limits.velocity), j, record.step);
+                summary
+                    .rate_violations
+                    .add(excess, allowance(limits.velocity), j, record.step);
             }
             if let Some(status) = record.status {
-                summary.fallback_steps += usize::from(matches!(status.outcome, StepOutcome::Fallback(_)));
+                summary.fallback_steps +=
+                    usize::from(matches!(status.outcome, StepOutcome::Fallback(_)));
                 summary.acceleration_relaxed_steps += usize::from(status.acceleration_relaxed);
             }
         }
         summary.min_manipulability = min;
         summary.mean_manipulability = sum / records.len().max(1) as f64;
-        let mut times: Vec<f64> = records.iter().filter(|r| r.status.is_some()).map(|r| r.solve_us).collect();
+        let mut times: Vec<f64> = records
+            .iter()
+            .filter(|r| r.status.is_some())
+            .map(|r| r.solve_us)
+            .collect();
         times.sort_by(f64::total_cmp);
-        summary.solve_us = (percentile(&times, 0.5), percentile(&times, 0.99), times.last().copied().unwrap_or(0.0));
+        summary.solve_us = (
+            percentile(&times, 0.5),
+            percentile(&times, 0.99),
+            times.last().copied().unwrap_or(0.0),
+        );
         summary
     }
 
@@ -161,21 +183,30 @@ impl Trajectory {
             JointKind::Revolute => "rad".to_string(),
             JointKind::Prismatic => unit.to_string(),
         };
-        header.extend(robot.joints.iter().enumerate().map(|(i, j)| format!("q{}_{}", i + 1, joint_unit(j.kind))));
-        header.extend(robot.joints.iter().enumerate().map(|(i, j)| format!("qd{}_{}_s", i + 1, joint_unit(j.kind))));
         header.extend(
-            [
-                "manipulability".to_string(),
-                "sigma_min".to_string(),
-                format!("pos_err_{unit}"),
-                "ori_err_rad".to_string(),
-                "slack_norm".to_string(),
-                "status".to_string(),
-                "iterations".to_string(),
-                "solve_us".to_string(),
-            ]
-            .into_iter(),
+            robot
+                .joints
+                .iter()
+                .enumerate()
+                .map(|(i, j)| format!("q{}_{}", i + 1, joint_unit(j.kind))),
         );
+        header.extend(
+            robot
+                .joints
+                .iter()
+                .enumerate()
+                .map(|(i, j)| format!("qd{}_{}_s", i + 1, joint_unit(j.kind))),
+        );
+        header.extend([
+            "manipulability".to_string(),
+            "sigma_min".to_string(),
+            format!("pos_err_{unit}"),
+            "ori_err_rad".to_string(),
+            "slack_norm".to_string(),
+            "status".to_string(),
+            "iterations".to_string(),
+            "solve_us".to_string(),
+        ]);
         header
     }
 
@@ -184,7 +215,10 @@ impl Trajectory {
     /// [`crate::output::write_atomically`] then leaves no file.
     pub fn write_csv(&self, robot: &Robot, out: &mut dyn Write) -> Result<()> {
         let header = Self::csv_header(robot);
-        let csv_error = |e: csv::Error| Error::InvalidInput { what: "CSV output".into(), reason: e.to_string() };
+        let csv_error = |e: csv::Error| Error::InvalidInput {
+            what: "CSV output".into(),
+            reason: e.to_string(),
+        };
         let mut writer = csv::Writer::from_writer(out);
         writer.write_record(&header).map_err(csv_error)?;
         let n = robot.dof();
@@ -205,14 +239,24 @@ impl Trajectory {
                 ]);
             for (column, value) in numbers.enumerate() {
                 if !value.is_finite() {
-                    return Err(Error::NonFinite { step: record.step, what: header[column + 1].clone() });
+                    return Err(Error::NonFinite {
+                        step: record.step,
+                        what: header[column + 1].clone(),
+                    });
                 }
                 row.push(value.to_string());
             }
-            row.push(record.status.map_or_else(|| "end".to_string(), |s| s.to_string()));
+            row.push(
+                record
+                    .status
+                    .map_or_else(|| "end".to_string(), |s| s.to_string()),
+            );
             row.push(record.iterations.to_string());
             if !record.solve_us.is_finite() {
-                return Err(Error::NonFinite { step: record.step, what: "solve_us".into() });
+                return Err(Error::NonFinite {
+                    step: record.step,
+                    what: "solve_us".into(),
+                });
             }
             row.push(record.solve_us.to_string());
             writer.write_record(&row).map_err(csv_error)?;

@@ -72,7 +72,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 }
 
 /// The few lines printed per controller.
-fn summary_text(problem: &Problem, trajectory: &Trajectory, summary: &Summary, path: &std::path::Path) -> String {
+fn summary_text(
+    problem: &Problem,
+    trajectory: &Trajectory,
+    summary: &Summary,
+    path: &std::path::Path,
+) -> String {
     let robot = &problem.robot;
     let unit = robot.length_unit.symbol();
     let steps = trajectory.records.len().saturating_sub(1);
@@ -96,10 +101,21 @@ fn summary_text(problem: &Problem, trajectory: &Trajectory, summary: &Summary, p
         "  tracking        max position error {:.3e} {unit}, max orientation error {:.3e} rad, max slack {:.3e}",
         summary.max_position_error, summary.max_orientation_error, summary.max_task_residual
     );
-    let _ = writeln!(out, "  position limits {}", violations_text(robot, &summary.position_violations, ""));
-    let _ = writeln!(out, "  rate limits     {}", violations_text(robot, &summary.rate_violations, "/s"));
+    let _ = writeln!(
+        out,
+        "  position limits {}",
+        violations_text(robot, &summary.position_violations, "")
+    );
+    let _ = writeln!(
+        out,
+        "  rate limits     {}",
+        violations_text(robot, &summary.rate_violations, "/s")
+    );
     let (median, p99, max) = summary.solve_us;
-    let _ = writeln!(out, "  step time       median {median:.2} us, p99 {p99:.2} us, max {max:.2} us");
+    let _ = writeln!(
+        out,
+        "  step time       median {median:.2} us, p99 {p99:.2} us, max {max:.2} us"
+    );
     if summary.fallback_steps > 0 || summary.acceleration_relaxed_steps > 0 {
         let _ = writeln!(
             out,

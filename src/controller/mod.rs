@@ -141,7 +141,11 @@ pub struct StepStatus {
 impl StepStatus {
     /// A closed-form step with nothing given up.
     pub fn exact() -> Self {
-        Self { outcome: StepOutcome::Exact, acceleration_relaxed: false, task_exceeds_rate_limit: false }
+        Self {
+            outcome: StepOutcome::Exact,
+            acceleration_relaxed: false,
+            task_exceeds_rate_limit: false,
+        }
     }
 }
 
@@ -200,7 +204,11 @@ impl StepKinematics {
         let configuration = Configuration::new(input.chain, input.q);
         let task = Task::new(mode, &configuration, input.desired);
         let velocity = task.error / input.dt;
-        Self { configuration, task, velocity }
+        Self {
+            configuration,
+            task,
+            velocity,
+        }
     }
 }
 

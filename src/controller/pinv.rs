@@ -5,7 +5,9 @@
 
 use nalgebra::SMatrix;
 
-use super::{Controller, ControllerKind, StepInput, StepKinematics, StepOutput, StepStatus, task_residual};
+use super::{
+    Controller, ControllerKind, StepInput, StepKinematics, StepOutput, StepStatus, task_residual,
+};
 use crate::kinematics::{Jacobian, MAX_JOINTS};
 use crate::seam::TaskMode;
 

@@ -7,13 +7,20 @@
 //! is the paper's method, and the reports show what it costs.
 
 use super::pinv::pseudo_inverse;
-use super::{Controller, ControllerKind, StepInput, StepKinematics, StepOutput, StepStatus, task_residual};
+use super::{
+    Controller, ControllerKind, StepInput, StepKinematics, StepOutput, StepStatus, task_residual,
+};
 use crate::kinematics::JointVector;
 use crate::seam::TaskMode;
 
 /// The largest `k ≥ 0` with `|a_j + k b_j| ≤ limit_j` for every joint `j < dof`, or `None`
 /// when `|a_j| > limit_j` for some `j` (no `k` helps). `f64::INFINITY` when `b = 0`.
-pub fn largest_gain(a: &JointVector, b: &JointVector, limit: &JointVector, dof: usize) -> Option<f64> {
+pub fn largest_gain(
+    a: &JointVector,
+    b: &JointVector,
+    limit: &JointVector,
+    dof: usize,
+) -> Option<f64> {
     let mut gain = f64::INFINITY;
     for j in 0..dof {
         if a[j].abs() > limit[j] {
@@ -40,8 +47,20 @@ pub struct ProjectionController {
 impl ProjectionController {
     /// A projection controller for task `mode`: pseudo-inverse `cutoff` (relative), optional
     /// `gain_cap`, per-joint `rate_limit` (rad/s / length unit/s, padded) of `dof` joints.
-    pub fn new(mode: TaskMode, cutoff: f64, gain_cap: Option<f64>, rate_limit: JointVector, dof: usize) -> Self {
-        Self { mode, cutoff, gain_cap, rate_limit, dof }
+    pub fn new(
+        mode: TaskMode,
+        cutoff: f64,
+        gain_cap: Option<f64>,
+        rate_limit: JointVector,
+        dof: usize,
+    ) -> Self {
+        Self {
+            mode,
+            cutoff,
+            gain_cap,
+            rate_limit,
+            dof,
+        }
     }
 }
 
@@ -54,7 +73,9 @@ impl Controller for ProjectionController {
         let kinematics = StepKinematics::new(self.mode, input);
         let jacobian = &kinematics.task.jacobian;
         let inverse = pseudo_inverse(jacobian, self.cutoff);
-        let (_, gradient) = kinematics.configuration.manipulability_and_gradient(input.chain);
+        let (_, gradient) = kinematics
+            .configuration
+            .manipulability_and_gradient(input.chain);
         let task_rate = inverse * kinematics.velocity;
         let null_rate = gradient - inverse * (jacobian * gradient);
         let gain = largest_gain(&task_rate, &null_rate, &self.rate_limit, self.dof);

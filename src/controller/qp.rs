@@ -27,14 +27,14 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
-    SupportedConeT, ZeroConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT,
+    SolverStatus, SupportedConeT, ZeroConeT,
 };
 
 use super::pinv::pseudo_inverse;
 use super::{
-    ControllerSettings, Controller, ControllerKind, StepInput, StepKinematics, StepOutcome, StepOutput,
-    StepStatus, task_residual,
+    Controller, ControllerKind, ControllerSettings, StepInput, StepKinematics, StepOutcome,
+    StepOutput, StepStatus, task_residual,
 };
 use crate::error::{Error, Result};
 use crate::kinematics::JointVector;
@@ -106,7 +106,9 @@ impl QpSettings {
             .tol_feas(self.tolerance)
             .iterative_refinement_enable(self.iterative_refinement)
             .build()
-            .map_err(|e| Error::SolverSetup { reason: e.to_string() })
+            .map_err(|e| Error::SolverSetup {
+                reason: e.to_string(),
+            })
     }
 }
 
@@ -210,7 +212,11 @@ impl std::fmt::Debug for QpController {
 impl QpController {
     /// A QP controller for task `mode` with `settings.qp`, using `settings.pseudo_inverse_cutoff`
     /// for its fallback step, and the robot's `limits`.
-    pub fn new(mode: TaskMode, settings: &ControllerSettings, limits: JointLimitSet) -> Result<Self> {
+    pub fn new(
+        mode: TaskMode,
+        settings: &ControllerSettings,
+        limits: JointLimitSet,
+    ) -> Result<Self> {
         let qp = settings.qp;
         let (n, m) = (limits.dof(), mode.dimension());
         let p = diagonal(&[(n, qp.damping), (m, qp.tracking_weight)]);
@@ -254,7 +260,10 @@ impl QpController {
 
     /// Solves the filled program; the rate (clamped into `bounds`, which only removes solver
     /// round-off) and iterations, or why there is none.
-    fn solve(&mut self, bounds: &RateBounds) -> std::result::Result<(JointVector, StepOutcome, u32), QpFailure> {
+    fn solve(
+        &mut self,
+        bounds: &RateBounds,
+    ) -> std::result::Result<(JointVector, StepOutcome, u32), QpFailure> {
         let solver = match &mut self.solver {
             Some(solver) => {
                 let updated = solver
@@ -265,9 +274,15 @@ impl QpController {
                 solver
             }
             None => {
-                let solver =
-                    DefaultSolver::new(&self.p, &self.q, &self.a, &self.b, &self.cones, self.solver_settings.clone())
-                        .map_err(|_| QpFailure::Setup)?;
+                let solver = DefaultSolver::new(
+                    &self.p,
+                    &self.q,
+                    &self.a,
+                    &self.b,
+                    &self.cones,
+                    self.solver_settings.clone(),
+                )
+                .map_err(|_| QpFailure::Setup)?;
                 self.solver.insert(solver)
             }
         };
@@ -297,7 +312,11 @@ impl QpController {
                 scale = scale.min(bounds.lower[j] / rate[j]);
             }
         }
-        if rate.iter().all(|r| r.is_finite()) { rate * scale.max(0.0) } else { JointVector::zeros() }
+        if rate.iter().all(|r| r.is_finite()) {
+            rate * scale.max(0.0)
+        } else {
+            JointVector::zeros()
+        }
     }
 }
 
@@ -308,13 +327,22 @@ impl Controller for QpController {
 
     fn step(&mut self, input: &StepInput<'_>) -> StepOutput {
         let kinematics = StepKinematics::new(self.mode, input);
-        let (_, gradient) = kinematics.configuration.manipulability_and_gradient(input.chain);
-        let previous = self.settings.acceleration_limits.then_some(input.previous_rate);
+        let (_, gradient) = kinematics
+            .configuration
+            .manipulability_and_gradient(input.chain);
+        let previous = self
+            .settings
+            .acceleration_limits
+            .then_some(input.previous_rate);
         let bounds = self.limits.rate_bounds(input.q, previous, input.dt);
         self.fill(&kinematics, &gradient, &bounds);
         let (rate, outcome, iterations) = match self.solve(&bounds) {
             Ok(solved) => solved,
-            Err(failure) => (self.fallback(&kinematics, input), StepOutcome::Fallback(failure), 0),
+            Err(failure) => (
+                self.fallback(&kinematics, input),
+                StepOutcome::Fallback(failure),
+                0,
+            ),
         };
         StepOutput {
             rate,
@@ -331,9 +359,18 @@ impl Controller for QpController {
 
 /// A square diagonal CSC matrix from runs `(count, value)`.
 fn diagonal(runs: &[(usize, f64)]) -> CscMatrix<f64> {
-    let values: Vec<f64> = runs.iter().flat_map(|&(count, value)| std::iter::repeat_n(value, count)).collect();
+    let values: Vec<f64> = runs
+        .iter()
+        .flat_map(|&(count, value)| std::iter::repeat_n(value, count))
+        .collect();
     let size = values.len();
-    CscMatrix::new(size, size, (0..=size).collect(), (0..size).collect(), values)
+    CscMatrix::new(
+        size,
+        size,
+        (0..=size).collect(),
+        (0..size).collect(),
+        values,
+    )
 }
 
 /// The pattern of `A = [J I_m; I_n 0; −I_n 0]` ((m + 2n) × (n + m)) with every entry of the

@@ -58,7 +58,10 @@ impl SeamSpec {
             SeamDefect::TooFewPoints => check.error("seam.points", "give at least two points"),
             SeamDefect::ZeroLengthSegment(i) => check.error(
                 format!("seam.points[{i}]"),
-                format!("same position as seam.points[{}]: segments must have a length", i - 1),
+                format!(
+                    "same position as seam.points[{}]: segments must have a length",
+                    i - 1
+                ),
             ),
             SeamDefect::RotationTooLarge(i, angle) => check.error(
                 format!("seam.points[{i}]"),
