@@ -20,6 +20,53 @@
 //! kinematic Hessian `∂J/∂q_i`, Yoshikawa's manipulability `w = sqrt(det(J Jᵀ))` and its
 //! analytic gradient `∂w/∂q_i = w · tr(Jᵀ (J Jᵀ)⁻¹ ∂J/∂q_i)` are pure functions of `q`, computed
 //! without heap allocation (see [`kinematics`]).
+//!
+//! ## Trajectory generation
+//!
+//! ```text
+//! Problem ─► planner: for k in 0..N: Controller::step(q_k, seam pose k+1) ─► q_{k+1} = q_k + dt·qd_k ─► Trajectory ─► CSV
+//! ```
+//!
+//! A [`seam`] is a polyline of tool poses travelled at constant speed (positions linear,
+//! orientations by slerp per segment), sampled every `dt`; `N = ceil(length / speed / dt)`.
+//! Every controller steps the same way ([`task`]): with `p_d`, `R_d` the seam pose of step
+//! `k + 1`, the task displacement is `dX_k = [p_d − p(q_k); rotvec(R_d R(q_k)ᵀ)]` (base frame)
+//! and the task velocity `v = dX_k / dt`. The `torch_axis` task keeps the position rows and
+//! replaces the three angular rows by two: the error and `J_ω` projected onto the current tool
+//! frame's x and y axes, with the error the smallest rotation from the current to the desired
+//! approach axis (the roll about the torch axis is free).
+//!
+//! The [`controller`]s:
+//!
+//! - `pinv`: `qd = J⁺ v`, the SVD pseudo-inverse with singular values below
+//!   `pseudo_inverse_cutoff · σ_max` dropped (the paper's `dP = 0`);
+//! - `projection`: the paper's eq. 31–35, `qd = J⁺ v + (I − J⁺J) k ∇w`, `k ≥ 0` the largest
+//!   gain for which no joint exceeds its rate limit (0 when `J⁺ v` alone does), optionally
+//!   capped; it knows no position limits;
+//! - `qp`: one convex QP per step, solved with Clarabel, the solver built once and its data
+//!   updated in place:
+//!
+//! ```text
+//! variables   qd ∈ Rⁿ (joint rates, rad/s), s ∈ Rᵐ (task slack, task units/s)
+//! minimise    ½ w_t ‖s‖² + ½ λ ‖qd‖² − α ∇w(q)ᵀ qd
+//! subject to  J qd + s = v
+//!             l_j ≤ qd_j ≤ u_j                            for every joint j
+//! with        u_j = min(v_max_j, r(q_max_j − q_j), qd_prev_j + a_max_j dt)
+//!             l_j = max(−v_max_j, −r(q_j − q_min_j), qd_prev_j − a_max_j dt)
+//!             r(d) = 0                                   for d ≤ d_s
+//!                  = min((d − d_s)/dt, v_max (d − d_s)/(d_i − d_s))   for d_s < d < d_i
+//!                  = (d − d_s)/dt                        for d ≥ d_i
+//! ```
+//!
+//! `w_t` (`tracking_weight`), `λ` (`damping`), `α` (`manipulability_gain`), the velocity
+//! damper's influence and safety distances `d_i`, `d_s`, and whether the acceleration terms are
+//! used are the `[controller.qp]` settings ([`controller::QpSettings`]). The acceleration terms
+//! are dropped for a joint whose box they would empty, and the step is flagged. The slack
+//! keeps the program feasible; `‖s‖` is reported for every step. Each Clarabel status maps to
+//! a typed outcome ([`controller::StepOutcome`]); a step whose QP fails uses the
+//! pseudo-inverse step scaled into the rate and position bounds instead, flagged
+//! `fallback_<status>`. Without active bounds the optimum is the solution of
+//! `(w_t JᵀJ + λI) qd = w_t Jᵀ v + α ∇w`.
 
 pub mod controller;
 pub mod error;
