@@ -1,0 +1,104 @@
+//! No controller step touches the heap, the QP solver's own internals aside: counted with a
+//! global allocator that tallies every allocation made on the test's thread.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use rp_planner::Problem;
+use rp_planner::controller::{ControllerKind, StepInput, build_controller};
+use rp_planner::kinematics::JointVector;
+use rp_planner::planner::seam_and_start;
+use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+struct Counting;
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|count| count.set(count.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, pointer: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(pointer, layout) }
+    }
+
+    unsafe fn realloc(&self, pointer: *mut u8, layout: Layout, size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|count| count.set(count.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(pointer, layout, size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+#[test]
+fn controller_steps_do_not_allocate() {
+    let problem = Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM)).expect("valid");
+    let (seam, start) = seam_and_start(&problem).expect("seam and start");
+    let zero = JointVector::zeros();
+    for kind in ControllerKind::ALL {
+        let mut controller =
+            build_controller(kind, &problem.robot, seam.task(), &problem.controller)
+                .expect("builds");
+        let mut q = start;
+        let mut per_step = Vec::with_capacity(50);
+        for k in 0..50 {
+            let desired = seam.desired_pose(k + 1);
+            let input = StepInput {
+                chain: &problem.robot.chain,
+                q: &q,
+                previous_rate: &zero,
+                desired: &desired,
+                dt: seam.dt(),
+            };
+            let before = allocations();
+            let output = controller.step(&input);
+            per_step.push(allocations() - before);
+            q += output.rate * seam.dt();
+        }
+        eprintln!("{kind}: allocations per step {:?}", &per_step[..5]);
+        // The first QP step builds the solver; later steps only update its data and solve, and
+        // allocate exactly what a bare re-solve allocates inside Clarabel.
+        let allowed = if kind == ControllerKind::Qp {
+            solver_resolve_allocations()
+        } else {
+            0
+        };
+        assert!(
+            per_step[1..].iter().all(|&n| n == allowed),
+            "{kind}: {per_step:?}, solver alone {allowed}"
+        );
+    }
+}
+
+/// Allocations made by Clarabel's `solve` on a tiny QP whose solver is already built.
+fn solver_resolve_allocations() -> usize {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT};
+    let p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+    let a = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .build()
+        .expect("settings");
+    let mut solver = DefaultSolver::new(&p, &[-1.0], &a, &[0.5], &[NonnegativeConeT(1)], settings)
+        .expect("solver");
+    solver.solve();
+    let before = allocations();
+    solver.solve();
+    allocations() - before
+}
