@@ -6,7 +6,10 @@
 //! `cargo bench --bench controllers` also rewrites its section of `results/benchmarks.md`.
 //!
 //! Log:
-//! - LOG_PLACEHOLDER
+//! - 2026-12-13, Intel Xeon, 2 cores shared with other builds (load average 3-6, so MADs are
+//!   wide): pinv step 3.54 µs, projection step 4.92 µs (target < 10 µs), qp step 28.6 µs
+//!   (5.8× projection; target < 8×), whole 400-step runs 3.2 / 2.9 / 13.8 ms. Before switching
+//!   Clarabel's iterative refinement off the qp step measured 35–52 µs (9–11× projection).
 
 mod support;
 
