@@ -9,7 +9,9 @@ use common::{EXAMPLE1_START, assert_close, paper_robot, rng};
 use nalgebra::{DMatrix, DVector};
 use rand::Rng;
 use rp_planner::controller::projection::largest_gain;
-use rp_planner::controller::{ControllerKind, QpFailure, StepInput, StepOutcome, build_controller};
+use rp_planner::controller::{
+    Controller, ControllerKind, QpController, QpFailure, StepInput, StepOutcome, build_controller,
+};
 use rp_planner::kinematics::{
     Configuration, JointVector, Pose, manipulability, rotation_from_euler_zyx,
 };
@@ -573,4 +575,45 @@ fn example1_start_is_on_the_first_seam_pose() {
     for (i, &value) in EXAMPLE1_START.iter().enumerate() {
         assert_close(start[i], value, 1e-14, "NOTES.md start");
     }
+}
+
+#[test]
+fn the_reused_qp_solver_agrees_with_a_freshly_built_one() {
+    // Some Jacobian entries are exactly 0 (the table axis is the base z axis); had the pattern
+    // dropped them, every in-place update would be refused and the steps would fall back. A
+    // tight solver tolerance, so that the two solutions (equilibrated differently) must agree
+    // closely.
+    let problem = example1_with("[controller.qp]\ntolerance = 1e-10\n");
+    let (seam, start) = seam_and_start(&problem).expect("seam and start");
+    let settings = problem.controller;
+    let limits = || JointLimitSet::new(&problem.robot, &settings.qp.damper());
+    let mut reused = QpController::new(TaskMode::Pose, &settings, limits()).expect("builds");
+    let mut q = start;
+    let zero = JointVector::zeros();
+    let mut compared = 0;
+    for k in 0..400 {
+        let desired = seam.desired_pose(k + 1);
+        let input = StepInput {
+            chain: &problem.robot.chain,
+            q: &q,
+            previous_rate: &zero,
+            desired: &desired,
+            dt: seam.dt(),
+        };
+        let output = reused.step(&input);
+        assert_eq!(output.status.outcome, StepOutcome::Solved, "step {k}");
+        if k % 50 == 49 {
+            let mut fresh = QpController::new(TaskMode::Pose, &settings, limits()).expect("builds");
+            let expected = fresh.step(&input);
+            let difference = (output.rate - expected.rate).norm();
+            assert!(
+                difference <= 1e-6 * expected.rate.norm().max(1e-3),
+                "step {k}: {difference}"
+            );
+            compared += 1;
+        }
+        q += output.rate * seam.dt();
+    }
+    assert_eq!(compared, 8);
+    assert!(q[1].abs() > 0.0, "the tilt moved away from 0");
 }
