@@ -17,7 +17,7 @@
 //!
 //! Without the acceleration bound the box always contains 0, so it is never empty.
 
-use crate::kinematics::JointVector;
+use crate::kinematics::{JointKind, JointVector};
 use crate::robot::Robot;
 
 /// The velocity damper's distances, in deg for revolute joints (prismatic joints read the same
@@ -77,8 +77,8 @@ impl JointLimitSet {
         };
         for (j, joint) in robot.joints.iter().enumerate() {
             let scale = match joint.kind {
-                crate::kinematics::JointKind::Revolute => std::f64::consts::PI / 180.0,
-                crate::kinematics::JointKind::Prismatic => 1.0,
+                JointKind::Revolute => std::f64::consts::PI / 180.0,
+                JointKind::Prismatic => 1.0,
             };
             set.min[j] = joint.limits.min;
             set.max[j] = joint.limits.max;

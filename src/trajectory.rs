@@ -215,9 +215,12 @@ impl Trajectory {
     /// [`crate::output::write_atomically`] then leaves no file.
     pub fn write_csv(&self, robot: &Robot, out: &mut dyn Write) -> Result<()> {
         let header = Self::csv_header(robot);
-        let csv_error = |e: csv::Error| Error::InvalidInput {
-            what: "CSV output".into(),
-            reason: e.to_string(),
+        let csv_error = |e: csv::Error| {
+            let source = match e.into_kind() {
+                csv::ErrorKind::Io(source) => source,
+                other => std::io::Error::other(format!("{other:?}")),
+            };
+            Error::Io { path: "<CSV output>".into(), action: "cannot write", source }
         };
         let mut writer = csv::Writer::from_writer(out);
         writer.write_record(&header).map_err(csv_error)?;
@@ -261,11 +264,7 @@ impl Trajectory {
             row.push(record.solve_us.to_string());
             writer.write_record(&row).map_err(csv_error)?;
         }
-        writer.flush().map_err(|source| Error::Io {
-            path: std::path::PathBuf::from("<csv>"),
-            action: "cannot write",
-            source,
-        })?;
+        writer.flush().map_err(|source| csv_error(source.into()))?;
         Ok(())
     }
 }
