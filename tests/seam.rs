@@ -215,6 +215,9 @@ fn bad_sections_name_their_field() {
             "controller.pseudo_inverse_cutoff",
         ),
         ("[controller.qp]\nalpha = 1.0\n".to_string(), "alpha"),
+        ("[controller.qp]\ntolerance = 1.5\n".to_string(), "controller.qp.tolerance"),
+        ("[controller.qp]\nmax_iterations = 0\n".to_string(), "controller.qp.max_iterations"),
+        ("[controller.qp]\nmanipulability_gain = -1.0\n".to_string(), "controller.qp.manipulability_gain"),
         ("[limits]\nvelocity = 0.0\n".to_string(), "limits.velocity"),
     ];
     for (text, field) in cases {
