@@ -127,7 +127,12 @@ impl Problem {
             (None, Some(relative)) => {
                 let robot_origin = origin.sibling(relative, check, "robot_file")?;
                 let robot_name = robot_origin.display_name();
-                let robot_text = robot_origin.read()?;
+                let robot_text = robot_origin.read().map_err(|e| match e {
+                    Error::Io { source, .. } => {
+                        check.error("robot_file", format!("cannot read {robot_name}: {source}"))
+                    }
+                    other => other,
+                })?;
                 let robot_spec: RobotFileSpec = parse_toml(&robot_text, &robot_name)?;
                 robot_spec.robot.validate(Checker { file: &robot_name }, "robot")?
             }

@@ -16,7 +16,7 @@ pub(crate) fn parse_toml<T: DeserializeOwned>(text: &str, file: &str) -> Result<
 }
 
 fn toml_error(text: &str, file: &str, field: String, error: &toml::de::Error) -> Error {
-    let line = error.span().map(|span| text[..span.start.min(text.len())].lines().count().max(1));
+    let line = error.span().map(|span| text[..span.start.min(text.len())].matches('\n').count() + 1);
     let message = error.message().split_whitespace().collect::<Vec<_>>().join(" ");
     Error::Parse { file: file.to_string(), field, line, message }
 }
