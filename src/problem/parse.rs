@@ -40,7 +40,10 @@ impl Checker<'_> {
             return Err(self.error(field, format!("must be a finite number, got {value}")));
         }
         if value.abs() > magnitude {
-            return Err(self.error(field, format!("{value} is out of range (|value| <= {magnitude})")));
+            return Err(self.error(
+                field,
+                format!("{} is out of range (|value| <= {})", show(value), show(magnitude)),
+            ));
         }
         Ok(value)
     }
@@ -53,4 +56,10 @@ impl Checker<'_> {
         }
         Ok(value)
     }
+}
+
+/// A number as a person would write it in a message: plain for everyday magnitudes,
+/// scientific for huge or tiny ones.
+pub(crate) fn show(value: f64) -> String {
+    if value != 0.0 && !(1e-4..1e6).contains(&value.abs()) { format!("{value:e}") } else { format!("{value}") }
 }

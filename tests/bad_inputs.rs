@@ -1,0 +1,92 @@
+//! The bad-input catalogue: every file under `tests/bad_inputs/` is run through the binary and
+//! must fail with exit status 1, one line on stderr naming the file and containing the expected
+//! message, nothing on stdout, no panic, and no file left in the output directory.
+//!
+//! Each case file starts with three comment lines:
+//! `# <why>`, `# args: <arguments>` (with `{file}` for the case file and `{out}` for an output
+//! directory), `# expect: <text the message must contain>`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+struct Case {
+    path: PathBuf,
+    args: Vec<String>,
+    expect: String,
+}
+
+fn header_value(text: &str, key: &str, path: &Path) -> String {
+    text.lines()
+        .take(3)
+        .find_map(|line| line.strip_prefix(&format!("# {key}: ")))
+        .unwrap_or_else(|| panic!("{}: no `# {key}:` line", path.display()))
+        .to_string()
+}
+
+fn cases() -> Vec<Case> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join("bad_inputs");
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|entry| entry.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    paths.sort();
+    paths
+        .into_iter()
+        .map(|path| {
+            let text = std::fs::read_to_string(&path).unwrap();
+            let args = header_value(&text, "args", &path).split_whitespace().map(String::from).collect();
+            let expect = header_value(&text, "expect", &path);
+            Case { path, args, expect }
+        })
+        .collect()
+}
+
+#[test]
+fn every_bad_input_fails_cleanly_with_its_message() {
+    let cases = cases();
+    assert!(cases.len() >= 25, "the catalogue has {} cases", cases.len());
+    let mut failures = Vec::new();
+    for case in &cases {
+        let work = tempfile::tempdir().unwrap();
+        let out = work.path().join("out");
+        let file = work.path().join(case.path.file_name().unwrap());
+        std::fs::copy(&case.path, &file).unwrap();
+        // Robot files named by `robot_file` resolve beside the case, as shipped.
+        for shipped in ["rhino_xr3_positioner.toml", "rhino_xr3_positioner_tight.toml"] {
+            let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(shipped);
+            std::fs::copy(source, work.path().join(shipped)).unwrap();
+        }
+        let args: Vec<String> = case
+            .args
+            .iter()
+            .map(|a| a.replace("{file}", &file.display().to_string()).replace("{out}", &out.display().to_string()))
+            .collect();
+        let output = Command::new(env!("CARGO_BIN_EXE_rp-planner"))
+            .args(&args)
+            .current_dir(work.path())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr).to_string();
+        let name = case.path.file_name().unwrap().to_string_lossy().to_string();
+        let left_behind = std::fs::read_dir(&out).map(|d| d.count()).unwrap_or(0);
+        let problems = [
+            (output.status.code() != Some(1), format!("exit status {:?}", output.status.code())),
+            (!output.stdout.is_empty(), "wrote to stdout".to_string()),
+            (stderr.trim_end().lines().count() != 1, "not exactly one line on stderr".to_string()),
+            (stderr.contains("panicked"), "panicked".to_string()),
+            (!stderr.contains(&case.expect), format!("expected `{}`", case.expect)),
+            (
+                args.iter().any(|a| a.contains(&name)) && !stderr.contains(&name) && !case.expect.starts_with("--"),
+                "does not name the file".to_string(),
+            ),
+            (left_behind != 0, format!("{left_behind} files left in the output directory")),
+        ];
+        for (failed, what) in problems {
+            if failed {
+                failures.push(format!("{name}: {what}; stderr: {}", stderr.trim_end()));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
