@@ -33,7 +33,7 @@ pub fn parse_joints(text: &str, robot: &Robot, degrees: bool, what: &str) -> any
         values.len() == robot.dof(),
         "{what}: {} values given, but the robot `{}` has {} joints",
         values.len(),
-        robot.name,
+        robot.name.escape_debug(),
         robot.dof()
     );
     Ok(values

@@ -98,7 +98,7 @@ impl RobotSpec {
             if let Some(first) = self.joints[..i].iter().position(|j| j.name == spec.name) {
                 return Err(check.error(
                     format!("{field}.name"),
-                    format!("`{}` is already the name of joints[{first}]", spec.name),
+                    format!("`{}` is already the name of joints[{first}]", spec.name.escape_debug()),
                 ));
             }
             rows.push(DhRow {

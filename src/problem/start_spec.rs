@@ -63,7 +63,7 @@ impl StartSpec {
                     field,
                     format!(
                         "{shown} {unit} is outside the limits of `{}` [{}, {}] {unit}",
-                        joint.name,
+                        joint.name.escape_debug(),
                         limits.min * scale,
                         limits.max * scale
                     ),
