@@ -66,6 +66,25 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+
+    /// Smoothing a raw trajectory failed at a step.
+    #[error("smoothing, {step}: {reason}")]
+    Smoothing {
+        /// Where: setup, a raw sample or an output sample.
+        step: crate::smoothing::SmoothingStep,
+        /// Why.
+        reason: crate::smoothing::SmoothingFailure,
+    },
+
+    /// Writing to an output stream (not a named file) failed.
+    #[error("cannot write {what}")]
+    Write {
+        /// What was being written ("smoothed CSV").
+        what: &'static str,
+        /// The reason.
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// The crate's result type.

@@ -26,10 +26,12 @@ pub mod kinematics;
 pub mod output;
 pub mod problem;
 pub mod robot;
+pub mod smoothing;
 pub mod units;
 
 pub use error::{Error, Result};
 pub use kinematics::{Chain, Configuration, DhRow, Jacobian, JointKind, JointVector, MAX_JOINTS, Pose};
 pub use problem::{Origin, Problem};
 pub use robot::{Joint, JointLimits, Robot};
+pub use smoothing::{SmoothedTrajectory, Smoother, SmootherSettings};
 pub use units::LengthUnit;

@@ -1,0 +1,216 @@
+//! Time scaling: the joint path of the raw trajectory, traversed at a speed `ṡ(t)` chosen by a
+//! one-dimensional Ruckig profile (see the module documentation of [`super`]).
+
+use ruckig::{InputParameter, OutputParameter, Ruckig};
+
+use super::path::{IntervalBounds, JointSpline};
+use super::{
+    DerivativeLimits, LimitKind, RuckigProgress, SmoothedSample, Smoother, SmoothingFailure,
+    SmoothingStep, at_rest, ruckig_error, ruckig_outcome,
+};
+use crate::error::{Error, Result};
+use crate::kinematics::JointVector;
+
+/// Shares of each joint limit given to the terms of `q̇`, `q̈`, `q⃛` (see the module docs).
+#[derive(Debug, Clone, Copy)]
+struct Budget {
+    velocity: f64,
+    path_acceleration: f64,
+    parameter_acceleration: f64,
+    path_jerk: f64,
+    parameter_jerk: f64,
+}
+
+impl Budget {
+    const FIRST: Self = Self {
+        velocity: 0.95,
+        path_acceleration: 0.6,
+        parameter_acceleration: 0.3,
+        path_jerk: 0.5,
+        parameter_jerk: 0.3,
+    };
+
+    fn scaled(self, factor: f64) -> Self {
+        Self {
+            velocity: self.velocity * factor,
+            path_acceleration: self.path_acceleration * factor,
+            parameter_acceleration: self.parameter_acceleration * factor,
+            path_jerk: self.path_jerk * factor,
+            parameter_jerk: self.parameter_jerk * factor,
+        }
+    }
+}
+
+/// How many budgets are tried, and by how much each is smaller than the one before.
+const MAX_ATTEMPTS: usize = 5;
+const BUDGET_SHRINK: f64 = 0.7;
+
+/// Bounds on `s̈` (1/s) and `s⃛` (1/s²) when the raw trajectory does not move at all.
+const STILL_PARAMETER_ACCELERATION: f64 = 1e3;
+const STILL_PARAMETER_JERK: f64 = 1e5;
+
+/// Relative tolerance of the final limit check (rounding in the spline and in Ruckig).
+const CHECK_TOLERANCE: f64 = 1e-9;
+
+/// What the 1-D profile must respect: a speed cap per raw interval and global bounds on the
+/// parameter's acceleration and jerk.
+struct SpeedLimits {
+    caps: Vec<f64>,
+    acceleration: f64,
+    jerk: f64,
+}
+
+fn speed_limits(
+    bounds: &[IntervalBounds],
+    limits: &DerivativeLimits,
+    dof: usize,
+    budget: Budget,
+) -> SpeedLimits {
+    let peak_rate = bounds.iter().fold(JointVector::zeros(), |peak, b| peak.sup(&b.first));
+    let mut acceleration = STILL_PARAMETER_ACCELERATION;
+    let mut jerk = STILL_PARAMETER_JERK;
+    for j in (0..dof).filter(|&j| peak_rate[j] > 0.0) {
+        acceleration = acceleration.min(budget.parameter_acceleration * limits.acceleration[j] / peak_rate[j]);
+        jerk = jerk.min(budget.parameter_jerk * limits.jerk[j] / peak_rate[j]);
+    }
+    let caps = bounds.iter().map(|b| interval_cap(b, limits, dof, budget, acceleration)).collect();
+    SpeedLimits { caps, acceleration, jerk }
+}
+
+/// The largest `ṡ ≤ 1` on one interval for which the path terms stay within their budget.
+fn interval_cap(
+    bounds: &IntervalBounds,
+    limits: &DerivativeLimits,
+    dof: usize,
+    budget: Budget,
+    parameter_acceleration: f64,
+) -> f64 {
+    let mut cap = 1.0_f64;
+    for j in 0..dof {
+        if bounds.first[j] > 0.0 {
+            cap = cap.min(budget.velocity * limits.velocity[j] / bounds.first[j]);
+        }
+        if bounds.second[j] > 0.0 {
+            cap = cap.min((budget.path_acceleration * limits.acceleration[j] / bounds.second[j]).sqrt());
+        }
+        let allowed = budget.path_jerk * limits.jerk[j];
+        let jerk = |c: f64| bounds.third[j] * c * c * c + 3.0 * bounds.second[j] * parameter_acceleration * c;
+        if jerk(cap) > allowed {
+            // The jerk term grows monotonically with c: bisect for where it meets its budget.
+            let (mut low, mut high) = (0.0, cap);
+            for _ in 0..60 {
+                let mid = 0.5 * (low + high);
+                if jerk(mid) > allowed { high = mid } else { low = mid }
+            }
+            cap = low;
+        }
+    }
+    cap
+}
+
+/// A conservative bound on the distance (in `s`, s) needed to stop from speed `speed` and
+/// acceleration `acceleration` with `|s̈| ≤ max_acceleration`, `|s⃛| ≤ max_jerk`: first bring the
+/// acceleration to zero, then brake from the speed reached, all at no more than that speed.
+fn braking_distance(speed: f64, acceleration: f64, max_acceleration: f64, max_jerk: f64) -> f64 {
+    let speed = speed.max(0.0);
+    let acceleration = acceleration.max(0.0);
+    let settle_time = acceleration / max_jerk;
+    let peak = speed + acceleration * acceleration / (2.0 * max_jerk);
+    let stop_time = if peak >= max_acceleration * max_acceleration / max_jerk {
+        peak / max_acceleration + max_acceleration / max_jerk
+    } else {
+        2.0 * (peak / max_jerk).sqrt()
+    };
+    peak * (settle_time + stop_time)
+}
+
+/// The sample of the path at parameter state `(s, ṡ, s̈)`.
+fn path_sample(spline: &JointSpline, t: f64, s: f64, speed: f64, acceleration: f64) -> SmoothedSample {
+    let point = spline.evaluate(s);
+    SmoothedSample {
+        t,
+        path_time: s.clamp(0.0, spline.duration()),
+        q: point.position,
+        qd: point.first * speed,
+        qdd: point.second * (speed * speed) + point.first * acceleration,
+    }
+}
+
+/// Runs the 1-D profile from `s = 0` to `s = T` at rest, sampling the path every output period.
+fn follow_profile(smoother: &Smoother, spline: &JointSpline, speed: &SpeedLimits) -> Result<Vec<SmoothedSample>> {
+    let period = smoother.settings.output_period;
+    let mut ruckig = Ruckig::new_direct(1, period);
+    let mut input = InputParameter::new(1);
+    let mut output = OutputParameter::new_direct(1);
+    input.target_position[0] = spline.duration();
+    input.max_acceleration[0] = speed.acceleration;
+    input.max_jerk[0] = speed.jerk;
+
+    let first = spline.evaluate(0.0).position;
+    let mut samples = vec![at_rest(0.0, 0.0, &first, smoother.dof)];
+    // The farthest interval the profile has been told about; it only grows, so a cap once seen
+    // stays in force until the path has passed it and the profile cannot chatter.
+    let mut horizon = 0;
+    for i in 1.. {
+        let (s, ds, dds) = (input.current_position[0], input.current_velocity[0], input.current_acceleration[0]);
+        let (current, _) = spline.locate(s);
+        let reach = s + braking_distance(ds, dds, speed.acceleration, speed.jerk) + 2.0 * ds.max(0.0) * period;
+        horizon = horizon.max(spline.locate(reach).0);
+        input.max_velocity[0] = speed.caps[current..=horizon].iter().copied().fold(f64::INFINITY, f64::min);
+
+        let progress = ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
+        let t = smoother.sample_time(i)?;
+        input.current_position.copy_from_slice(&output.new_position);
+        input.current_velocity.copy_from_slice(&output.new_velocity);
+        input.current_acceleration.copy_from_slice(&output.new_acceleration);
+        samples.push(path_sample(spline, t, output.new_position[0], output.new_velocity[0], output.new_acceleration[0]));
+        if progress == RuckigProgress::Finished {
+            break;
+        }
+    }
+    Ok(samples)
+}
+
+/// The first sample (and joint) at which the smoothed trajectory exceeds a limit, judged by the
+/// rates and accelerations at the samples and the mean jerk between consecutive samples.
+fn first_violation(samples: &[SmoothedSample], limits: &DerivativeLimits, dof: usize, period: f64) -> Option<(usize, SmoothingFailure)> {
+    let exceeded = |joint: usize, kind: LimitKind, value: f64, limit: f64| {
+        (value.abs() > limit * (1.0 + CHECK_TOLERANCE))
+            .then_some(SmoothingFailure::LimitExceeded { joint, kind, value, limit })
+    };
+    for (i, sample) in samples.iter().enumerate() {
+        for j in 0..dof {
+            let jerk = (i > 0).then(|| (sample.qdd[j] - samples[i - 1].qdd[j]) / period).unwrap_or(0.0);
+            let found = exceeded(j, LimitKind::Velocity, sample.qd[j], limits.velocity[j])
+                .or_else(|| exceeded(j, LimitKind::Acceleration, sample.qdd[j], limits.acceleration[j]))
+                .or_else(|| exceeded(j, LimitKind::Jerk, jerk, limits.jerk[j]));
+            if let Some(failure) = found {
+                return Some((i, failure));
+            }
+        }
+    }
+    None
+}
+
+/// Smooths `raw` (at least two samples) by time scaling; returns the samples and the number of
+/// budgets tried.
+pub(super) fn smooth(smoother: &Smoother, raw: &[JointVector], raw_period: f64) -> Result<(Vec<SmoothedSample>, usize)> {
+    let spline = JointSpline::new(raw, smoother.dof, raw_period);
+    let bounds: Vec<IntervalBounds> = (0..spline.intervals()).map(|k| spline.interval_bounds(k)).collect();
+    let mut budget = Budget::FIRST;
+    let mut attempt = 1;
+    loop {
+        let speed = speed_limits(&bounds, &smoother.limits, smoother.dof, budget);
+        let samples = follow_profile(smoother, &spline, &speed)?;
+        match first_violation(&samples, &smoother.limits, smoother.dof, smoother.settings.output_period) {
+            None => return Ok((samples, attempt)),
+            Some((i, reason)) if attempt == MAX_ATTEMPTS => {
+                return Err(Error::Smoothing { step: SmoothingStep::Output(i), reason });
+            }
+            Some(_) => {
+                budget = budget.scaled(BUDGET_SHRINK);
+                attempt += 1;
+            }
+        }
+    }
+}
