@@ -201,6 +201,13 @@ pub(super) fn smooth(smoother: &Smoother, raw: &[JointVector], raw_period: f64) 
     let mut attempt = 1;
     loop {
         let speed = speed_limits(&bounds, &smoother.limits, smoother.dof, budget);
+        // Ruckig checks its 7600 s bound only for two or more joints, so the 1-D profile would
+        // run on; `ṡ ≤ cap` on every interval gives a lower bound of the duration instead.
+        let shortest: f64 = speed.caps.iter().map(|cap| raw_period / cap).sum();
+        if shortest > smoother.settings.max_duration {
+            let reason = SmoothingFailure::TooLong { max_duration: smoother.settings.max_duration };
+            return Err(Error::Smoothing { step: SmoothingStep::Setup, reason });
+        }
         let samples = follow_profile(smoother, &spline, &speed)?;
         match first_violation(&samples, &smoother.limits, smoother.dof, smoother.settings.output_period) {
             None => return Ok((samples, attempt)),
