@@ -15,7 +15,7 @@ use rp_planner::smoothing::{
     SmoothingStep, admissible_target, ruckig_outcome, smoothed_csv_header, smoothing_metrics,
     write_smoothed_csv,
 };
-use rp_planner::{Error, JointLimits, JointVector, LengthUnit, Robot, Smoother, SmootherSettings};
+use rp_planner::{Error, JointLimits, JointVector, LengthUnit, Origin, Problem, Robot, Smoother, SmootherSettings};
 
 use common::{EXAMPLE1_START, paper_robot};
 
@@ -71,18 +71,34 @@ fn violating_raw(steps: usize) -> Vec<JointVector> {
         .collect()
 }
 
-/// The paper's example-1 seam (tool from its start pose straight to y = -4 in at 0.5 in/s,
-/// orientation held) tracked by damped resolved rates with every joint rate clipped at
-/// 0.25 rad/s, as a controller would. Returns the raw trajectory and the seam polyline.
-fn paper_line_raw(robot: &Robot, steps: usize) -> (Vec<JointVector>, Vec<Vector3<f64>>) {
+/// The point at arc length `distance` along the polyline `seam` (held at its end after it).
+fn along(seam: &[Vector3<f64>], distance: f64) -> Vector3<f64> {
+    let mut left = distance;
+    for pair in seam.windows(2) {
+        let length = (pair[1] - pair[0]).norm();
+        if left <= length {
+            return pair[0].lerp(&pair[1], left / length);
+        }
+        left -= length;
+    }
+    *seam.last().expect("a seam")
+}
+
+/// A seam from the tool point of the paper's example-1 start through `later` vertices,
+/// followed at 0.5 in/s with the start orientation held, by damped resolved rates with every
+/// joint rate clipped at 0.25 rad/s, as a controller would. Returns the raw trajectory (one
+/// sample per 0.04 s step until the seam's end is reached) and the seam polyline.
+fn paper_seam_raw(robot: &Robot, later: &[Vector3<f64>]) -> (Vec<JointVector>, Vec<Vector3<f64>>) {
     let chain = &robot.chain;
     let mut q = chain.joint_vector(&EXAMPLE1_START).expect("7 joints");
     let start = Configuration::new(chain, &q).tool_pose();
-    let end = Vector3::new(start.position.x, -4.0, start.position.z);
+    let mut seam = vec![start.position];
+    seam.extend_from_slice(later);
+    let length: f64 = seam.windows(2).map(|p| (p[1] - p[0]).norm()).sum();
+    let steps = (length / (0.5 * RAW_PERIOD)).round() as usize;
     let mut raw = vec![q];
     for k in 0..steps {
-        let fraction = (k + 1) as f64 / steps as f64;
-        let desired = start.position.lerp(&end, fraction);
+        let desired = along(&seam, (k + 1) as f64 * 0.5 * RAW_PERIOD);
         let configuration = Configuration::new(chain, &q);
         let pose = configuration.tool_pose();
         let error_rotation = start.rotation * pose.rotation.transpose();
@@ -99,16 +115,30 @@ fn paper_line_raw(robot: &Robot, steps: usize) -> (Vec<JointVector>, Vec<Vector3
         q += rate * RAW_PERIOD;
         raw.push(q);
     }
-    (raw, vec![start.position, end])
+    (raw, seam)
+}
+
+/// The paper's example-1 line: from the start pose to y = -4 in (400 steps).
+fn paper_line_raw(robot: &Robot) -> (Vec<JointVector>, Vec<Vector3<f64>>) {
+    let start = Configuration::new(&robot.chain, &robot.chain.joint_vector(&EXAMPLE1_START).unwrap()).tool_pose();
+    paper_seam_raw(robot, &[Vector3::new(start.position.x, -4.0, start.position.z)])
 }
 
 /// Independent finite-difference check of the positions against the limits; returns the peak
 /// fractions `(velocity, acceleration, jerk)` over all joints.
 #[track_caller]
 fn assert_within_limits(positions: &[JointVector], period: f64, limits: &[JointLimits]) -> [f64; 3] {
+    peaks_within_limits(positions, period, limits).into_iter().fold([0.0; 3], |overall, joint| {
+        [overall[0].max(joint[0]), overall[1].max(joint[1]), overall[2].max(joint[2])]
+    })
+}
+
+/// The same check, returning the peak fractions per joint.
+#[track_caller]
+fn peaks_within_limits(positions: &[JointVector], period: f64, limits: &[JointLimits]) -> Vec<[f64; 3]> {
     let scale = positions.iter().map(|q| q.amax()).fold(1.0, f64::max);
     let rounding = |order: i32| 2f64.powi(order + 1) * f64::EPSILON * scale / period.powi(order);
-    let mut peak = [0.0_f64; 3];
+    let mut peaks = vec![[0.0_f64; 3]; limits.len()];
     for (j, limit) in limits.iter().enumerate() {
         let q: Vec<f64> = positions.iter().map(|p| p[j]).collect();
         let first: Vec<f64> = q.windows(2).map(|w| (w[1] - w[0]) / period).collect();
@@ -120,10 +150,10 @@ fn assert_within_limits(positions: &[JointVector], period: f64, limits: &[JointL
             let largest = values.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
             let tolerance = 1e-9 * bound + rounding(order as i32 + 1);
             assert!(largest <= bound + tolerance, "q{} order {}: {largest} > {bound}", j + 1, order + 1);
-            peak[order] = peak[order].max(largest / bound);
+            peaks[j][order] = largest / bound;
         }
     }
-    peak
+    peaks
 }
 
 /// Starts at `first` and ends at `last`, at rest: the reported state is at rest and, since the
@@ -233,59 +263,76 @@ fn distance_to_polyline(point: &Vector3<f64>, vertices: &[Vector3<f64>]) -> f64 
     best
 }
 
+fn tight_robot() -> Robot {
+    Problem::load(Origin::Builtin("rhino_xr3_positioner_tight.toml")).expect("built-in problem is valid").robot
+}
+
 #[test]
 fn paper_robot_deviation_matches_an_independent_recomputation() {
     let robot = paper_robot();
-    let (raw, seam) = paper_line_raw(&robot, 400);
-    let joint_limits: Vec<JointLimits> = robot.joints.iter().map(|j| j.limits).collect();
-    let mut deviations = Vec::new();
-    for method in [SmoothingMethod::TimeScaling, SmoothingMethod::Tracking] {
-        let smoother = Smoother::new(&joint_limits, settings(method, 0.004)).unwrap();
-        let smoothed = smoother.smooth(&raw, RAW_PERIOD).unwrap();
-        let peak = assert_within_limits(&positions(&smoothed), smoothed.output_period, &joint_limits);
-        assert_rest_to_rest(&smoothed, &raw[0], raw.last().unwrap(), &joint_limits);
-        let metrics = smoothing_metrics(&robot.chain, &joint_limits, &raw, &smoothed, &seam).unwrap();
-
+    let line = paper_line_raw(&robot);
+    let corner = paper_seam_raw(&robot, &[Vector3::new(4.0, 0.0, 2.0), Vector3::new(6.0, 0.0, 2.0)]);
+    let cases = [("example 1 line", paper_robot(), &line), ("example 1 line, tight limits", tight_robot(), &line), ("L seam", paper_robot(), &corner)];
+    for (name, robot, (raw, seam)) in cases {
         let raw_points: Vec<Vector3<f64>> =
             raw.iter().map(|q| forward_kinematics(&robot.chain, q).tool_point()).collect();
-        assert_eq!(metrics.seam_deviation.len(), smoothed.samples.len());
-        let mut largest_raw_path = 0.0_f64;
-        for (sample, reported) in smoothed.samples.iter().zip(&metrics.seam_deviation) {
-            let point = forward_kinematics(&robot.chain, &sample.q).tool_point();
-            let expected = distance_to_polyline(&point, &seam);
-            assert!((reported - expected).abs() <= 1e-12, "seam deviation {reported} vs {expected}");
-            largest_raw_path = largest_raw_path.max(distance_to_polyline(&point, &raw_points));
+        let raw_off_seam = raw_points.iter().map(|p| distance_to_polyline(p, seam)).fold(0.0, f64::max);
+        assert!(raw_off_seam < 1e-3, "{name}: the raw controller itself leaves the seam by {raw_off_seam}");
+        let joint_limits: Vec<JointLimits> = robot.joints.iter().map(|j| j.limits).collect();
+        let mut deviations = Vec::new();
+        for method in [SmoothingMethod::TimeScaling, SmoothingMethod::Tracking] {
+            let smoother = Smoother::new(&joint_limits, settings(method, 0.004)).unwrap();
+            let smoothed = smoother.smooth(raw, RAW_PERIOD).unwrap();
+            let peaks = peaks_within_limits(&positions(&smoothed), smoothed.output_period, &joint_limits);
+            assert_rest_to_rest(&smoothed, &raw[0], raw.last().unwrap(), &joint_limits);
+            let metrics = smoothing_metrics(&robot.chain, &joint_limits, raw, &smoothed, seam).unwrap();
+
+            assert_eq!(metrics.seam_deviation.len(), smoothed.samples.len());
+            let mut largest_raw_path = 0.0_f64;
+            for (sample, reported) in smoothed.samples.iter().zip(&metrics.seam_deviation) {
+                let point = forward_kinematics(&robot.chain, &sample.q).tool_point();
+                let expected = distance_to_polyline(&point, seam);
+                assert!((reported - expected).abs() <= 1e-12, "seam deviation {reported} vs {expected}");
+                largest_raw_path = largest_raw_path.max(distance_to_polyline(&point, &raw_points));
+            }
+            let largest_seam = metrics.seam_deviation.iter().fold(0.0_f64, |m, &d| m.max(d));
+            assert_eq!(metrics.max_seam_deviation, largest_seam);
+            assert!((metrics.max_raw_path_deviation - largest_raw_path).abs() <= 1e-12);
+            let raw_duration = (raw.len() - 1) as f64 * RAW_PERIOD;
+            assert!((metrics.added_duration - (smoothed.duration() - raw_duration)).abs() <= 1e-12);
+            // A mean rate over one period and the rate at either end differ by at most A·Ts/2.
+            let usage = &metrics.limit_usage;
+            for (j, (peak, limit)) in peaks.iter().zip(&joint_limits).enumerate() {
+                let slack = limit.acceleration * smoothed.output_period / (2.0 * limit.velocity);
+                let reported = usage.velocity[j];
+                assert!((peak[0] - reported).abs() <= slack + 1e-9, "q{}: {peak:?} vs {reported}", j + 1);
+            }
+            assert!(usage.peak_velocity() <= 1.0 && usage.peak_acceleration() <= 1.0 && usage.peak_jerk() <= 1.0 + 1e-6);
+            eprintln!(
+                "{name}, {method:?}: seam {:.2e} in (raw {raw_off_seam:.2e}), raw path {:.2e} in, path-aligned {:.2e} in, \
+                 time-aligned {:.2e} in, orientation {:.2e} rad, added {:.3} s of {raw_duration:.2} s, \
+                 usage v {:.3} a {:.3} j {:.3}, attempts {}",
+                metrics.max_seam_deviation,
+                metrics.max_raw_path_deviation,
+                metrics.max_path_aligned_deviation,
+                metrics.max_time_aligned_deviation,
+                metrics.max_orientation_deviation,
+                metrics.added_duration,
+                usage.peak_velocity(),
+                usage.peak_acceleration(),
+                usage.peak_jerk(),
+                smoothed.attempts,
+            );
+            deviations.push(metrics.max_raw_path_deviation);
         }
-        let largest_seam = metrics.seam_deviation.iter().fold(0.0_f64, |m, &d| m.max(d));
-        assert_eq!(metrics.max_seam_deviation, largest_seam);
-        assert!((metrics.max_raw_path_deviation - largest_raw_path).abs() <= 1e-12);
-        assert!((metrics.added_duration - (smoothed.duration() - 400.0 * RAW_PERIOD)).abs() <= 1e-12);
-        // The peak fractions from finite differences approach the reported ones from below.
-        let usage = &metrics.limit_usage;
-        assert!(peak[0] <= usage.peak_velocity() * (1.0 + 1e-9) && peak[0] >= 0.95 * usage.peak_velocity());
-        assert!(usage.peak_velocity() <= 1.0 && usage.peak_acceleration() <= 1.0 && usage.peak_jerk() <= 1.0 + 1e-6);
-        eprintln!(
-            "paper example 1, {method:?}: seam {:.2e} in, raw path {:.2e} in, path-aligned {:.2e} in, \
-             time-aligned {:.2e} in, orientation {:.2e} rad, added {:.3} s, usage v {:.3} a {:.3} j {:.3}",
-            metrics.max_seam_deviation,
-            metrics.max_raw_path_deviation,
-            metrics.max_path_aligned_deviation,
-            metrics.max_time_aligned_deviation,
-            metrics.max_orientation_deviation,
-            metrics.added_duration,
-            usage.peak_velocity(),
-            usage.peak_acceleration(),
-            usage.peak_jerk()
-        );
-        deviations.push(metrics.max_raw_path_deviation);
+        assert!(deviations[0] < deviations[1], "{name}: time scaling stays closer to the raw path than tracking");
     }
-    assert!(deviations[0] < deviations[1], "time scaling stays closer to the raw path than tracking");
 }
 
 #[test]
 fn orientation_deviation_matches_an_independent_recomputation() {
     let robot = paper_robot();
-    let (raw, seam) = paper_line_raw(&robot, 60);
+    let (raw, seam) = paper_line_raw(&robot);
     let joint_limits: Vec<JointLimits> = robot.joints.iter().map(|j| j.limits).collect();
     let smoother = Smoother::new(&joint_limits, settings(SmoothingMethod::Tracking, 0.01)).unwrap();
     let smoothed = smoother.smooth(&raw, RAW_PERIOD).unwrap();
@@ -308,7 +355,7 @@ fn orientation_deviation_matches_an_independent_recomputation() {
 #[test]
 fn csv_rows_round_trip_and_respect_the_limits() {
     let robot = paper_robot();
-    let (raw, seam) = paper_line_raw(&robot, 50);
+    let (raw, seam) = paper_line_raw(&robot);
     let joint_limits: Vec<JointLimits> = robot.joints.iter().map(|j| j.limits).collect();
     let smoother = Smoother::new(&joint_limits, SmootherSettings::default()).unwrap();
     let smoothed = smoother.smooth(&raw, RAW_PERIOD).unwrap();
