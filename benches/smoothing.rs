@@ -28,7 +28,8 @@ fn seeded_raw_trajectory(dof: usize, seed: u64) -> Vec<JointVector> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let waves: Vec<[(f64, f64, f64); 3]> = (0..dof)
         .map(|_| {
-            let mut wave = || (rng.random_range(0.3..1.0), rng.random_range(0.2..0.8), rng.random_range(0.0..6.3));
+            let mut wave =
+                || (rng.random_range(0.3..1.0), rng.random_range(0.2..0.8), rng.random_range(0.0..6.3));
             [wave(), wave(), wave()]
         })
         .collect();
@@ -70,7 +71,9 @@ fn smoothing(c: &mut Criterion) {
     let smoothed = time_scaling.smooth(&raw, RAW_PERIOD).expect("smooths");
     let seam: Vec<_> = raw.iter().map(|q| forward_kinematics(&robot.chain, q).tool_point()).collect();
     group.bench_function("metrics_400_steps", |b| {
-        b.iter(|| smoothing_metrics(&robot.chain, &limits, &raw, black_box(&smoothed), &seam).expect("measures"))
+        b.iter(|| {
+            smoothing_metrics(&robot.chain, &limits, &raw, black_box(&smoothed), &seam).expect("measures")
+        })
     });
     group.finish();
     eprintln!(
@@ -81,11 +84,8 @@ fn smoothing(c: &mut Criterion) {
     );
 }
 
-const IDS: &[&str] = &[
-    "smoothing/time_scaling_400_steps",
-    "smoothing/tracking_400_steps",
-    "smoothing/metrics_400_steps",
-];
+const IDS: &[&str] =
+    &["smoothing/time_scaling_400_steps", "smoothing/tracking_400_steps", "smoothing/metrics_400_steps"];
 
 fn main() {
     let mut criterion = Criterion::default().configure_from_args();

@@ -15,16 +15,16 @@ use rp_planner::smoothing::{
     SmoothingStep, admissible_target, ruckig_outcome, smoothed_csv_header, smoothing_metrics,
     write_smoothed_csv,
 };
-use rp_planner::{Error, JointLimits, JointVector, LengthUnit, Origin, Problem, Robot, Smoother, SmootherSettings};
+use rp_planner::{
+    Error, JointLimits, JointVector, LengthUnit, Origin, Problem, Robot, Smoother, SmootherSettings,
+};
 
 use common::{EXAMPLE1_START, paper_robot};
 
 const RAW_PERIOD: f64 = 0.04;
 
 fn limits(dof: usize, velocity: f64, acceleration: f64, jerk: f64) -> Vec<JointLimits> {
-    (0..dof)
-        .map(|_| JointLimits { min: -10.0, max: 10.0, velocity, acceleration, jerk })
-        .collect()
+    (0..dof).map(|_| JointLimits { min: -10.0, max: 10.0, velocity, acceleration, jerk }).collect()
 }
 
 fn padded(values: &[f64]) -> JointVector {
@@ -107,7 +107,8 @@ fn paper_seam_raw(robot: &Robot, later: &[Vector3<f64>]) -> (Vec<JointVector>, V
         displacement.fixed_rows_mut::<3>(3).copy_from(&rotation_vector(&error_rotation));
         let jacobian = configuration.jacobian();
         let damped = jacobian * jacobian.transpose() + Matrix6::identity() * 1e-4;
-        let mut rate = jacobian.transpose() * damped.try_inverse().expect("damped") * displacement / RAW_PERIOD;
+        let mut rate =
+            jacobian.transpose() * damped.try_inverse().expect("damped") * displacement / RAW_PERIOD;
         let largest = rate.amax() / 0.25;
         if largest > 1.0 {
             rate /= largest;
@@ -120,7 +121,8 @@ fn paper_seam_raw(robot: &Robot, later: &[Vector3<f64>]) -> (Vec<JointVector>, V
 
 /// The paper's example-1 line: from the start pose to y = -4 in (400 steps).
 fn paper_line_raw(robot: &Robot) -> (Vec<JointVector>, Vec<Vector3<f64>>) {
-    let start = Configuration::new(&robot.chain, &robot.chain.joint_vector(&EXAMPLE1_START).unwrap()).tool_pose();
+    let start =
+        Configuration::new(&robot.chain, &robot.chain.joint_vector(&EXAMPLE1_START).unwrap()).tool_pose();
     paper_seam_raw(robot, &[Vector3::new(start.position.x, -4.0, start.position.z)])
 }
 
@@ -145,7 +147,9 @@ fn peaks_within_limits(positions: &[JointVector], period: f64, limits: &[JointLi
         let second: Vec<f64> = first.windows(2).map(|w| (w[1] - w[0]) / period).collect();
         let third: Vec<f64> = second.windows(2).map(|w| (w[1] - w[0]) / period).collect();
         for (order, (values, bound)) in
-            [(&first, limit.velocity), (&second, limit.acceleration), (&third, limit.jerk)].into_iter().enumerate()
+            [(&first, limit.velocity), (&second, limit.acceleration), (&third, limit.jerk)]
+                .into_iter()
+                .enumerate()
         {
             let largest = values.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
             let tolerance = 1e-9 * bound + rounding(order as i32 + 1);
@@ -159,7 +163,12 @@ fn peaks_within_limits(positions: &[JointVector], period: f64, limits: &[JointLi
 /// Starts at `first` and ends at `last`, at rest: the reported state is at rest and, since the
 /// jerk is bounded, the first and last steps move at most `J Ts³ / 6`.
 #[track_caller]
-fn assert_rest_to_rest(smoothed: &SmoothedTrajectory, first: &JointVector, last: &JointVector, limits: &[JointLimits]) {
+fn assert_rest_to_rest(
+    smoothed: &SmoothedTrajectory,
+    first: &JointVector,
+    last: &JointVector,
+    limits: &[JointLimits],
+) {
     let samples = &smoothed.samples;
     let (start, end) = (&samples[0], samples.last().expect("samples"));
     let before_end = &samples[samples.len() - 2];
@@ -189,7 +198,8 @@ fn smooth_raw_trajectory_respects_limits_and_ends_at_rest() {
     let raw = smooth_raw(4, 150);
     let limits = limits(4, 0.6, 1.2, 6.0);
     for method in [SmoothingMethod::TimeScaling, SmoothingMethod::Tracking] {
-        let smoothed = Smoother::new(&limits, settings(method, 0.004)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
+        let smoothed =
+            Smoother::new(&limits, settings(method, 0.004)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
         let peak = assert_within_limits(&positions(&smoothed), smoothed.output_period, &limits);
         assert_rest_to_rest(&smoothed, &raw[0], raw.last().unwrap(), &limits);
         eprintln!("smooth {method:?}: peak fractions {peak:?}, added {:.3} s", smoothed.added_duration());
@@ -210,15 +220,14 @@ fn time_scaling_keeps_the_joint_path_through_a_corner() {
     // Every sample lies on the spline through the raw samples, which passes through the corner:
     // the sample nearest the corner's path time is within a spline overshoot of it.
     let corner = raw[50];
-    let nearest = smoothed
-        .samples
-        .iter()
-        .map(|s| (s.q - corner).norm())
-        .fold(f64::INFINITY, f64::min);
+    let nearest = smoothed.samples.iter().map(|s| (s.q - corner).norm()).fold(f64::INFINITY, f64::min);
     assert!(nearest < 1e-3, "the smoothed path misses the corner by {nearest} rad");
     // And it slows down there: the corner asks for an infinite acceleration.
     assert!(smoothed.added_duration() > 0.0);
-    let tracked = Smoother::new(&limits, settings(SmoothingMethod::Tracking, 0.004)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
+    let tracked = Smoother::new(&limits, settings(SmoothingMethod::Tracking, 0.004))
+        .unwrap()
+        .smooth(&raw, RAW_PERIOD)
+        .unwrap();
     assert_within_limits(&positions(&tracked), tracked.output_period, &limits);
     let tracked_nearest = tracked.samples.iter().map(|s| (s.q - corner).norm()).fold(f64::INFINITY, f64::min);
     eprintln!("corner: time scaling passes {nearest:.2e} rad from it, tracking {tracked_nearest:.2e} rad");
@@ -230,10 +239,15 @@ fn limit_violating_raw_trajectory_is_slowed_down_within_limits() {
     let raw = violating_raw(100);
     let limits = limits(2, 0.5, 1.0, 5.0);
     for method in [SmoothingMethod::TimeScaling, SmoothingMethod::Tracking] {
-        let smoothed = Smoother::new(&limits, settings(method, 0.005)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
+        let smoothed =
+            Smoother::new(&limits, settings(method, 0.005)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
         let peak = assert_within_limits(&positions(&smoothed), smoothed.output_period, &limits);
         assert_rest_to_rest(&smoothed, &raw[0], raw.last().unwrap(), &limits);
-        eprintln!("violating {method:?}: peak fractions {peak:?}, added {:.3} s, attempts {}", smoothed.added_duration(), smoothed.attempts);
+        eprintln!(
+            "violating {method:?}: peak fractions {peak:?}, added {:.3} s, attempts {}",
+            smoothed.added_duration(),
+            smoothed.attempts
+        );
     }
 }
 
@@ -245,7 +259,8 @@ fn a_rate_at_exactly_the_limit_is_accepted() {
     let raw: Vec<JointVector> = (0..=60).map(|k| padded(&[k as f64 * velocity * RAW_PERIOD + 0.1])).collect();
     let limits = limits(1, velocity, 2.0, 10.0);
     for method in [SmoothingMethod::TimeScaling, SmoothingMethod::Tracking] {
-        let smoothed = Smoother::new(&limits, settings(method, 0.004)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
+        let smoothed =
+            Smoother::new(&limits, settings(method, 0.004)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
         assert_within_limits(&positions(&smoothed), smoothed.output_period, &limits);
         assert_rest_to_rest(&smoothed, &raw[0], raw.last().unwrap(), &limits);
     }
@@ -257,14 +272,16 @@ fn distance_to_polyline(point: &Vector3<f64>, vertices: &[Vector3<f64>]) -> f64 
     for pair in vertices.windows(2) {
         let (a, b) = (pair[0], pair[1]);
         let ab = b - a;
-        let t = if ab.norm() == 0.0 { 0.0 } else { ((point - a).dot(&ab) / ab.dot(&ab)).max(0.0).min(1.0) };
+        let t = if ab.norm() == 0.0 { 0.0 } else { ((point - a).dot(&ab) / ab.dot(&ab)).clamp(0.0, 1.0) };
         best = best.min((a + ab * t - point).norm());
     }
     best
 }
 
 fn tight_robot() -> Robot {
-    Problem::load(Origin::Builtin("rhino_xr3_positioner_tight.toml")).expect("built-in problem is valid").robot
+    Problem::load(Origin::Builtin("rhino_xr3_positioner_tight.toml"))
+        .expect("built-in problem is valid")
+        .robot
 }
 
 #[test]
@@ -272,7 +289,11 @@ fn paper_robot_deviation_matches_an_independent_recomputation() {
     let robot = paper_robot();
     let line = paper_line_raw(&robot);
     let corner = paper_seam_raw(&robot, &[Vector3::new(4.0, 0.0, 2.0), Vector3::new(6.0, 0.0, 2.0)]);
-    let cases = [("example 1 line", paper_robot(), &line), ("example 1 line, tight limits", tight_robot(), &line), ("L seam", paper_robot(), &corner)];
+    let cases = [
+        ("example 1 line", paper_robot(), &line),
+        ("example 1 line, tight limits", tight_robot(), &line),
+        ("L seam", paper_robot(), &corner),
+    ];
     for (name, robot, (raw, seam)) in cases {
         let raw_points: Vec<Vector3<f64>> =
             raw.iter().map(|q| forward_kinematics(&robot.chain, q).tool_point()).collect();
@@ -307,7 +328,11 @@ fn paper_robot_deviation_matches_an_independent_recomputation() {
                 let reported = usage.velocity[j];
                 assert!((peak[0] - reported).abs() <= slack + 1e-9, "q{}: {peak:?} vs {reported}", j + 1);
             }
-            assert!(usage.peak_velocity() <= 1.0 && usage.peak_acceleration() <= 1.0 && usage.peak_jerk() <= 1.0 + 1e-6);
+            assert!(
+                usage.peak_velocity() <= 1.0
+                    && usage.peak_acceleration() <= 1.0
+                    && usage.peak_jerk() <= 1.0 + 1e-6
+            );
             eprintln!(
                 "{name}, {method:?}: seam {:.2e} in (raw {raw_off_seam:.2e}), raw path {:.2e} in, path-aligned {:.2e} in, \
                  time-aligned {:.2e} in, orientation {:.2e} rad, added {:.3} s of {raw_duration:.2} s, \
@@ -325,7 +350,10 @@ fn paper_robot_deviation_matches_an_independent_recomputation() {
             );
             deviations.push(metrics.max_raw_path_deviation);
         }
-        assert!(deviations[0] < deviations[1], "{name}: time scaling stays closer to the raw path than tracking");
+        assert!(
+            deviations[0] < deviations[1],
+            "{name}: time scaling stays closer to the raw path than tracking"
+        );
     }
 }
 
@@ -348,7 +376,11 @@ fn orientation_deviation_matches_an_independent_recomputation() {
         let here = forward_kinematics(&robot.chain, &sample.q).tool().rotation;
         largest = largest.max((here * between.transpose()).angle());
     }
-    assert!((metrics.max_orientation_deviation - largest).abs() <= 1e-9, "{} vs {largest}", metrics.max_orientation_deviation);
+    assert!(
+        (metrics.max_orientation_deviation - largest).abs() <= 1e-9,
+        "{} vs {largest}",
+        metrics.max_orientation_deviation
+    );
     assert!(largest > 0.0);
 }
 
@@ -369,10 +401,8 @@ fn csv_rows_round_trip_and_respect_the_limits() {
     assert_eq!(header, smoothed_csv_header(7, LengthUnit::Inch));
     assert_eq!((header[0].as_str(), header[1].as_str(), header[8].as_str()), ("t_s", "q1_rad", "qd1_rad_s"));
     assert_eq!((header[15].as_str(), header[22].as_str()), ("qdd1_rad_s2", "seam_deviation_in"));
-    let rows: Vec<Vec<f64>> = reader
-        .records()
-        .map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect())
-        .collect();
+    let rows: Vec<Vec<f64>> =
+        reader.records().map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect()).collect();
     assert_eq!(rows.len(), smoothed.samples.len());
     let mut written_positions = Vec::new();
     for (row, (sample, deviation)) in rows.iter().zip(smoothed.samples.iter().zip(&metrics.seam_deviation)) {
@@ -395,7 +425,8 @@ fn output_rate_is_configurable_and_the_result_deterministic() {
     let limits = limits(3, 0.6, 1.2, 6.0);
     for method in [SmoothingMethod::TimeScaling, SmoothingMethod::Tracking] {
         let fine = Smoother::new(&limits, settings(method, 0.002)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
-        let coarse = Smoother::new(&limits, settings(method, 0.01)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
+        let coarse =
+            Smoother::new(&limits, settings(method, 0.01)).unwrap().smooth(&raw, RAW_PERIOD).unwrap();
         assert_eq!(coarse.samples[1].t, 0.01);
         assert_eq!(fine.samples[1].t, 0.002);
         // The same motion at two rates: same duration to within one coarse period.
@@ -431,31 +462,52 @@ fn bad_input_gives_typed_errors_with_the_step() {
     assert!(
         matches!(
             error,
-            Error::Smoothing { step: SmoothingStep::Raw(17), reason: SmoothingFailure::NonFinitePosition { joint: 1, .. } }
+            Error::Smoothing {
+                step: SmoothingStep::Raw(17),
+                reason: SmoothingFailure::NonFinitePosition { joint: 1, .. }
+            }
         ),
         "{error}"
     );
     assert_eq!(error.to_string(), "smoothing, raw sample 17: q2 is not finite (NaN)");
 
     let error = smoother.smooth(&raw, 0.0).unwrap_err();
-    assert!(matches!(error, Error::Smoothing { reason: SmoothingFailure::InvalidSetting { field: "raw_period", .. }, .. }));
-    assert!(matches!(smoother.smooth(&[], RAW_PERIOD), Err(Error::Smoothing { reason: SmoothingFailure::EmptyTrajectory, .. })));
+    assert!(matches!(
+        error,
+        Error::Smoothing { reason: SmoothingFailure::InvalidSetting { field: "raw_period", .. }, .. }
+    ));
+    assert!(matches!(
+        smoother.smooth(&[], RAW_PERIOD),
+        Err(Error::Smoothing { reason: SmoothingFailure::EmptyTrajectory, .. })
+    ));
 
     // Limits so small that the motion would take longer than Ruckig's 7600 s: tracking gets
     // Ruckig's own error code at the first output sample; time scaling, whose 1-D profile
     // Ruckig does not check, foresees it from its speed caps.
     let tiny = limits(3, 1e-7, 1e-7, 1e-7);
-    let error = Smoother::new(&tiny, settings(SmoothingMethod::Tracking, 0.004)).unwrap().smooth(&raw, RAW_PERIOD).unwrap_err();
+    let error = Smoother::new(&tiny, settings(SmoothingMethod::Tracking, 0.004))
+        .unwrap()
+        .smooth(&raw, RAW_PERIOD)
+        .unwrap_err();
     assert!(
         matches!(
             error,
-            Error::Smoothing { step: SmoothingStep::Output(1), reason: SmoothingFailure::Ruckig(RuckigFailure::TrajectoryDuration) }
+            Error::Smoothing {
+                step: SmoothingStep::Output(1),
+                reason: SmoothingFailure::Ruckig(RuckigFailure::TrajectoryDuration)
+            }
         ),
         "{error}"
     );
-    let error = Smoother::new(&tiny, settings(SmoothingMethod::TimeScaling, 0.004)).unwrap().smooth(&raw, RAW_PERIOD).unwrap_err();
+    let error = Smoother::new(&tiny, settings(SmoothingMethod::TimeScaling, 0.004))
+        .unwrap()
+        .smooth(&raw, RAW_PERIOD)
+        .unwrap_err();
     assert!(
-        matches!(error, Error::Smoothing { step: SmoothingStep::Setup, reason: SmoothingFailure::TooLong { .. } }),
+        matches!(
+            error,
+            Error::Smoothing { step: SmoothingStep::Setup, reason: SmoothingFailure::TooLong { .. } }
+        ),
         "{error}"
     );
 
@@ -463,7 +515,8 @@ fn bad_input_gives_typed_errors_with_the_step() {
     // scaling cannot be shorter, and adds its ramps).
     for (method, max_duration) in [(SmoothingMethod::Tracking, 0.5), (SmoothingMethod::TimeScaling, 1.7)] {
         let capped = SmootherSettings { max_duration, ..settings(method, 0.004) };
-        let error = Smoother::new(&limits(3, 0.6, 1.2, 6.0), capped).unwrap().smooth(&raw, RAW_PERIOD).unwrap_err();
+        let error =
+            Smoother::new(&limits(3, 0.6, 1.2, 6.0), capped).unwrap().smooth(&raw, RAW_PERIOD).unwrap_err();
         let first_too_late = (1..).find(|&i| i as f64 * 0.004 > max_duration).unwrap();
         match error {
             Error::Smoothing { step: SmoothingStep::Output(i), reason: SmoothingFailure::TooLong { .. } } => {
@@ -473,8 +526,12 @@ fn bad_input_gives_typed_errors_with_the_step() {
         }
     }
     let capped = SmootherSettings { max_duration: 1.5, ..settings(SmoothingMethod::TimeScaling, 0.004) };
-    let error = Smoother::new(&limits(3, 0.6, 1.2, 6.0), capped).unwrap().smooth(&raw, RAW_PERIOD).unwrap_err();
-    assert!(matches!(error, Error::Smoothing { step: SmoothingStep::Setup, reason: SmoothingFailure::TooLong { .. } }));
+    let error =
+        Smoother::new(&limits(3, 0.6, 1.2, 6.0), capped).unwrap().smooth(&raw, RAW_PERIOD).unwrap_err();
+    assert!(matches!(
+        error,
+        Error::Smoothing { step: SmoothingStep::Setup, reason: SmoothingFailure::TooLong { .. } }
+    ));
 }
 
 #[test]
@@ -526,7 +583,8 @@ fn ruckig_wrapper_behaviours_are_mapped() {
 fn admissible_targets_keep_coasting_within_the_velocity_limit() {
     let (max_velocity, max_acceleration, max_jerk, coast) = (0.5, 1.0, 5.0, 0.04);
     for &(velocity, acceleration) in &[(0.5, 0.0), (0.49, 1.0), (-0.6, -3.0), (0.3, 0.5), (0.0, 2.0)] {
-        let (v, a) = admissible_target(velocity, acceleration, max_velocity, max_acceleration, max_jerk, coast);
+        let (v, a) =
+            admissible_target(velocity, acceleration, max_velocity, max_acceleration, max_jerk, coast);
         assert!(a.abs() < max_acceleration);
         // Ruckig's own check: the velocity where the acceleration is (or was) zero.
         assert!(v.abs() + a * a / (2.0 * max_jerk) < max_velocity);
@@ -536,7 +594,8 @@ fn admissible_targets_keep_coasting_within_the_velocity_limit() {
             assert!((v + a * tau).abs() <= max_velocity, "{velocity}, {acceleration} → {v}, {a} at {tau}");
         }
         // Within limits already (with margin): unchanged.
-        if velocity.abs() + acceleration * acceleration / (2.0 * max_jerk) + max_jerk * coast * coast < max_velocity
+        if velocity.abs() + acceleration * acceleration / (2.0 * max_jerk) + max_jerk * coast * coast
+            < max_velocity
             && acceleration.abs() < max_acceleration
         {
             assert_eq!((v, a), (velocity, acceleration));

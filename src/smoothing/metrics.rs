@@ -74,7 +74,11 @@ pub struct SmoothingMetrics {
 }
 
 /// The distance from `point` to the nearest point of `segment_start → segment_end`.
-fn point_segment_distance(point: &Vector3<f64>, segment_start: &Vector3<f64>, segment_end: &Vector3<f64>) -> f64 {
+fn point_segment_distance(
+    point: &Vector3<f64>,
+    segment_start: &Vector3<f64>,
+    segment_end: &Vector3<f64>,
+) -> f64 {
     let along = segment_end - segment_start;
     let length_squared = along.norm_squared();
     let fraction = if length_squared > 0.0 {
@@ -100,7 +104,12 @@ pub fn point_polyline_distance(point: &Vector3<f64>, vertices: &[Vector3<f64>]) 
 
 /// The raw tool pose at time `time` (s): positions interpolated linearly, orientations along
 /// the geodesic between neighbouring samples.
-fn raw_pose_at(positions: &[Vector3<f64>], rotations: &[Rotation3<f64>], period: f64, time: f64) -> (Vector3<f64>, Rotation3<f64>) {
+fn raw_pose_at(
+    positions: &[Vector3<f64>],
+    rotations: &[Rotation3<f64>],
+    period: f64,
+    time: f64,
+) -> (Vector3<f64>, Rotation3<f64>) {
     let last = positions.len() - 1;
     if last == 0 {
         return (positions[0], rotations[0]);
@@ -145,7 +154,8 @@ pub fn smoothing_metrics(
     let raw_duration = (raw.len() - 1) as f64 * smoothed.raw_period;
 
     let mut seam_deviation = Vec::with_capacity(smoothed.samples.len());
-    let (mut raw_path, mut path_aligned, mut time_aligned, mut orientation) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+    let (mut raw_path, mut path_aligned, mut time_aligned, mut orientation) =
+        (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
     for sample in &smoothed.samples {
         let tool = *forward_kinematics(chain, &sample.q).tool();
         let position = tool.translation.vector;
@@ -154,13 +164,15 @@ pub fn smoothing_metrics(
         let (aligned_position, aligned_rotation) =
             raw_pose_at(&raw_positions, &raw_rotations, smoothed.raw_period, sample.path_time);
         path_aligned = path_aligned.max((position - aligned_position).norm());
-        orientation = orientation.max(rotation_vector(&(tool.rotation * aligned_rotation.transpose())).norm());
+        orientation =
+            orientation.max(rotation_vector(&(tool.rotation * aligned_rotation.transpose())).norm());
         let (timed_position, _) =
             raw_pose_at(&raw_positions, &raw_rotations, smoothed.raw_period, sample.t.min(raw_duration));
         time_aligned = time_aligned.max((position - timed_position).norm());
     }
 
-    let mut usage = LimitUsage { velocity: vec![0.0; dof], acceleration: vec![0.0; dof], jerk: vec![0.0; dof] };
+    let mut usage =
+        LimitUsage { velocity: vec![0.0; dof], acceleration: vec![0.0; dof], jerk: vec![0.0; dof] };
     for (i, sample) in smoothed.samples.iter().enumerate() {
         for (j, limit) in limits.iter().enumerate() {
             usage.velocity[j] = usage.velocity[j].max(sample.qd[j].abs() / limit.velocity);

@@ -73,10 +73,8 @@ pub use csv_rows::{smoothed_csv_header, write_smoothed_csv};
 pub use failure::{
     LimitKind, RuckigFailure, RuckigProgress, SmoothingFailure, SmoothingStep, ruckig_outcome,
 };
+pub use metrics::{LimitUsage, SmoothingMetrics, point_polyline_distance, smoothing_metrics};
 pub use tracking::{LIMIT_HAIR, admissible_target};
-pub use metrics::{
-    LimitUsage, SmoothingMetrics, point_polyline_distance, smoothing_metrics,
-};
 
 use crate::error::{Error, Result};
 use crate::kinematics::{JointVector, MAX_JOINTS};

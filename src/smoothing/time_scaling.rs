@@ -5,8 +5,8 @@ use ruckig::{InputParameter, OutputParameter, Ruckig};
 
 use super::path::{IntervalBounds, JointSpline};
 use super::{
-    DerivativeLimits, LimitKind, RuckigProgress, SmoothedSample, Smoother, SmoothingFailure,
-    SmoothingStep, at_rest, ruckig_error, ruckig_outcome,
+    DerivativeLimits, LimitKind, RuckigProgress, SmoothedSample, Smoother, SmoothingFailure, SmoothingStep,
+    at_rest, ruckig_error, ruckig_outcome,
 };
 use crate::error::{Error, Result};
 use crate::kinematics::JointVector;
@@ -70,7 +70,8 @@ fn speed_limits(
     let mut acceleration = STILL_PARAMETER_ACCELERATION;
     let mut jerk = STILL_PARAMETER_JERK;
     for j in (0..dof).filter(|&j| peak_rate[j] > 0.0) {
-        acceleration = acceleration.min(budget.parameter_acceleration * limits.acceleration[j] / peak_rate[j]);
+        acceleration =
+            acceleration.min(budget.parameter_acceleration * limits.acceleration[j] / peak_rate[j]);
         jerk = jerk.min(budget.parameter_jerk * limits.jerk[j] / peak_rate[j]);
     }
     let caps = bounds.iter().map(|b| interval_cap(b, limits, dof, budget, acceleration)).collect();
@@ -137,7 +138,11 @@ fn path_sample(spline: &JointSpline, t: f64, s: f64, speed: f64, acceleration: f
 }
 
 /// Runs the 1-D profile from `s = 0` to `s = T` at rest, sampling the path every output period.
-fn follow_profile(smoother: &Smoother, spline: &JointSpline, speed: &SpeedLimits) -> Result<Vec<SmoothedSample>> {
+fn follow_profile(
+    smoother: &Smoother,
+    spline: &JointSpline,
+    speed: &SpeedLimits,
+) -> Result<Vec<SmoothedSample>> {
     let period = smoother.settings.output_period;
     let mut ruckig = Ruckig::new_direct(1, period);
     let mut input = InputParameter::new(1);
@@ -152,18 +157,27 @@ fn follow_profile(smoother: &Smoother, spline: &JointSpline, speed: &SpeedLimits
     // stays in force until the path has passed it and the profile cannot chatter.
     let mut horizon = 0;
     for i in 1.. {
-        let (s, ds, dds) = (input.current_position[0], input.current_velocity[0], input.current_acceleration[0]);
+        let (s, ds, dds) =
+            (input.current_position[0], input.current_velocity[0], input.current_acceleration[0]);
         let (current, _) = spline.locate(s);
-        let reach = s + braking_distance(ds, dds, speed.acceleration, speed.jerk) + 2.0 * ds.max(0.0) * period;
+        let reach =
+            s + braking_distance(ds, dds, speed.acceleration, speed.jerk) + 2.0 * ds.max(0.0) * period;
         horizon = horizon.max(spline.locate(reach).0);
         input.max_velocity[0] = speed.caps[current..=horizon].iter().copied().fold(f64::INFINITY, f64::min);
 
-        let progress = ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
+        let progress =
+            ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
         let t = smoother.sample_time(i)?;
         input.current_position.copy_from_slice(&output.new_position);
         input.current_velocity.copy_from_slice(&output.new_velocity);
         input.current_acceleration.copy_from_slice(&output.new_acceleration);
-        samples.push(path_sample(spline, t, output.new_position[0], output.new_velocity[0], output.new_acceleration[0]));
+        samples.push(path_sample(
+            spline,
+            t,
+            output.new_position[0],
+            output.new_velocity[0],
+            output.new_acceleration[0],
+        ));
         if progress == RuckigProgress::Finished {
             break;
         }
@@ -173,14 +187,23 @@ fn follow_profile(smoother: &Smoother, spline: &JointSpline, speed: &SpeedLimits
 
 /// The first sample (and joint) at which the smoothed trajectory exceeds a limit, judged by the
 /// rates and accelerations at the samples and the mean jerk between consecutive samples.
-fn first_violation(samples: &[SmoothedSample], limits: &DerivativeLimits, dof: usize, period: f64) -> Option<(usize, SmoothingFailure)> {
+fn first_violation(
+    samples: &[SmoothedSample],
+    limits: &DerivativeLimits,
+    dof: usize,
+    period: f64,
+) -> Option<(usize, SmoothingFailure)> {
     let exceeded = |joint: usize, kind: LimitKind, value: f64, limit: f64| {
-        (value.abs() > limit * (1.0 + CHECK_TOLERANCE))
-            .then_some(SmoothingFailure::LimitExceeded { joint, kind, value, limit })
+        (value.abs() > limit * (1.0 + CHECK_TOLERANCE)).then_some(SmoothingFailure::LimitExceeded {
+            joint,
+            kind,
+            value,
+            limit,
+        })
     };
     for (i, sample) in samples.iter().enumerate() {
         for j in 0..dof {
-            let jerk = (i > 0).then(|| (sample.qdd[j] - samples[i - 1].qdd[j]) / period).unwrap_or(0.0);
+            let jerk = if i > 0 { (sample.qdd[j] - samples[i - 1].qdd[j]) / period } else { 0.0 };
             let found = exceeded(j, LimitKind::Velocity, sample.qd[j], limits.velocity[j])
                 .or_else(|| exceeded(j, LimitKind::Acceleration, sample.qdd[j], limits.acceleration[j]))
                 .or_else(|| exceeded(j, LimitKind::Jerk, jerk, limits.jerk[j]));
@@ -194,7 +217,11 @@ fn first_violation(samples: &[SmoothedSample], limits: &DerivativeLimits, dof: u
 
 /// Smooths `raw` (at least two samples) by time scaling; returns the samples and the number of
 /// budgets tried.
-pub(super) fn smooth(smoother: &Smoother, raw: &[JointVector], raw_period: f64) -> Result<(Vec<SmoothedSample>, usize)> {
+pub(super) fn smooth(
+    smoother: &Smoother,
+    raw: &[JointVector],
+    raw_period: f64,
+) -> Result<(Vec<SmoothedSample>, usize)> {
     let spline = JointSpline::new(raw, smoother.dof, raw_period);
     let bounds: Vec<IntervalBounds> = (0..spline.intervals()).map(|k| spline.interval_bounds(k)).collect();
     let mut budget = Budget::FIRST;

@@ -37,7 +37,13 @@ pub fn admissible_target(
 
 /// Sets `input`'s target to raw sample `k ≥ 1` with central-difference rate and acceleration,
 /// or to the last raw sample at rest when `k` is the last.
-fn set_target(input: &mut InputParameter, smoother: &Smoother, raw: &[JointVector], raw_period: f64, k: usize) {
+fn set_target(
+    input: &mut InputParameter,
+    smoother: &Smoother,
+    raw: &[JointVector],
+    raw_period: f64,
+    k: usize,
+) {
     let last = raw.len() - 1;
     let limits = &smoother.limits;
     for j in 0..smoother.dof {
@@ -61,7 +67,11 @@ fn set_target(input: &mut InputParameter, smoother: &Smoother, raw: &[JointVecto
 }
 
 /// Smooths `raw` (at least two samples) by tracking it in time.
-pub(super) fn smooth(smoother: &Smoother, raw: &[JointVector], raw_period: f64) -> Result<Vec<SmoothedSample>> {
+pub(super) fn smooth(
+    smoother: &Smoother,
+    raw: &[JointVector],
+    raw_period: f64,
+) -> Result<Vec<SmoothedSample>> {
     let dof = smoother.dof;
     let period = smoother.settings.output_period;
     let last = raw.len() - 1;
@@ -84,7 +94,8 @@ pub(super) fn smooth(smoother: &Smoother, raw: &[JointVector], raw_period: f64) 
             target = next;
             set_target(&mut input, smoother, raw, raw_period, target);
         }
-        let progress = ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
+        let progress =
+            ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
         let t = smoother.sample_time(i)?;
         input.current_position.copy_from_slice(&output.new_position);
         input.current_velocity.copy_from_slice(&output.new_velocity);
