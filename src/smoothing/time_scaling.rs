@@ -18,6 +18,7 @@ struct Budget {
     path_acceleration: f64,
     parameter_acceleration: f64,
     path_jerk: f64,
+    cross_jerk: f64,
     parameter_jerk: f64,
 }
 
@@ -26,7 +27,8 @@ impl Budget {
         velocity: 0.95,
         path_acceleration: 0.6,
         parameter_acceleration: 0.3,
-        path_jerk: 0.5,
+        path_jerk: 0.4,
+        cross_jerk: 0.2,
         parameter_jerk: 0.3,
     };
 
@@ -36,6 +38,7 @@ impl Budget {
             path_acceleration: self.path_acceleration * factor,
             parameter_acceleration: self.parameter_acceleration * factor,
             path_jerk: self.path_jerk * factor,
+            cross_jerk: self.cross_jerk * factor,
             parameter_jerk: self.parameter_jerk * factor,
         }
     }
@@ -52,40 +55,51 @@ const STILL_PARAMETER_JERK: f64 = 1e5;
 /// Relative tolerance of the final limit check (rounding in the spline and in Ruckig).
 const CHECK_TOLERANCE: f64 = 1e-9;
 
-/// What the 1-D profile must respect: a speed cap per raw interval and global bounds on the
-/// parameter's acceleration and jerk.
+/// What the 1-D profile must respect on each raw interval: a speed cap and a bound on the
+/// parameter's acceleration; and one bound on its jerk.
 struct SpeedLimits {
     caps: Vec<f64>,
-    acceleration: f64,
+    accelerations: Vec<f64>,
+    largest_acceleration: f64,
+    smallest_acceleration: f64,
     jerk: f64,
 }
 
-fn speed_limits(
-    bounds: &[IntervalBounds],
-    limits: &DerivativeLimits,
-    dof: usize,
-    budget: Budget,
-) -> SpeedLimits {
+impl SpeedLimits {
+    /// The tightest cap and acceleration bound over intervals `first..=last`.
+    fn over(&self, first: usize, last: usize) -> (f64, f64) {
+        let tightest = |values: &[f64]| values[first..=last].iter().copied().fold(f64::INFINITY, f64::min);
+        (tightest(&self.caps), tightest(&self.accelerations))
+    }
+}
+
+fn speed_limits(bounds: &[IntervalBounds], limits: &DerivativeLimits, dof: usize, budget: Budget) -> SpeedLimits {
     let peak_rate = bounds.iter().fold(JointVector::zeros(), |peak, b| peak.sup(&b.first));
     let mut acceleration = STILL_PARAMETER_ACCELERATION;
     let mut jerk = STILL_PARAMETER_JERK;
     for j in (0..dof).filter(|&j| peak_rate[j] > 0.0) {
-        acceleration =
-            acceleration.min(budget.parameter_acceleration * limits.acceleration[j] / peak_rate[j]);
+        acceleration = acceleration.min(budget.parameter_acceleration * limits.acceleration[j] / peak_rate[j]);
         jerk = jerk.min(budget.parameter_jerk * limits.jerk[j] / peak_rate[j]);
     }
-    let caps = bounds.iter().map(|b| interval_cap(b, limits, dof, budget, acceleration)).collect();
-    SpeedLimits { caps, acceleration, jerk }
+    let caps: Vec<f64> = bounds.iter().map(|b| interval_cap(b, limits, dof, budget)).collect();
+    let accelerations: Vec<f64> = bounds
+        .iter()
+        .zip(&caps)
+        .map(|(b, &cap)| {
+            // The cross term 3 |P''| ṡ |s̈| of the jerk gets its own share on each interval.
+            (0..dof)
+                .filter(|&j| b.second[j] > 0.0)
+                .map(|j| budget.cross_jerk * limits.jerk[j] / (3.0 * b.second[j] * cap))
+                .fold(acceleration, f64::min)
+        })
+        .collect();
+    let smallest_acceleration = accelerations.iter().copied().fold(acceleration, f64::min);
+    SpeedLimits { caps, accelerations, largest_acceleration: acceleration, smallest_acceleration, jerk }
 }
 
-/// The largest `ṡ ≤ 1` on one interval for which the path terms stay within their budget.
-fn interval_cap(
-    bounds: &IntervalBounds,
-    limits: &DerivativeLimits,
-    dof: usize,
-    budget: Budget,
-    parameter_acceleration: f64,
-) -> f64 {
+/// The largest `ṡ ≤ 1` on one interval for which `|P'| ṡ`, `|P''| ṡ²` and `|P'''| ṡ³` stay
+/// within their shares of the limits.
+fn interval_cap(bounds: &IntervalBounds, limits: &DerivativeLimits, dof: usize, budget: Budget) -> f64 {
     let mut cap = 1.0_f64;
     for j in 0..dof {
         if bounds.first[j] > 0.0 {
@@ -94,16 +108,8 @@ fn interval_cap(
         if bounds.second[j] > 0.0 {
             cap = cap.min((budget.path_acceleration * limits.acceleration[j] / bounds.second[j]).sqrt());
         }
-        let allowed = budget.path_jerk * limits.jerk[j];
-        let jerk = |c: f64| bounds.third[j] * c * c * c + 3.0 * bounds.second[j] * parameter_acceleration * c;
-        if jerk(cap) > allowed {
-            // The jerk term grows monotonically with c: bisect for where it meets its budget.
-            let (mut low, mut high) = (0.0, cap);
-            for _ in 0..60 {
-                let mid = 0.5 * (low + high);
-                if jerk(mid) > allowed { high = mid } else { low = mid }
-            }
-            cap = low;
+        if bounds.third[j] > 0.0 {
+            cap = cap.min((budget.path_jerk * limits.jerk[j] / bounds.third[j]).cbrt());
         }
     }
     cap
@@ -148,22 +154,39 @@ fn follow_profile(
     let mut input = InputParameter::new(1);
     let mut output = OutputParameter::new_direct(1);
     input.target_position[0] = spline.duration();
-    input.max_acceleration[0] = speed.acceleration;
     input.max_jerk[0] = speed.jerk;
 
     let first = spline.evaluate(0.0).position;
     let mut samples = vec![at_rest(0.0, 0.0, &first, smoother.dof)];
-    // The farthest interval the profile has been told about; it only grows, so a cap once seen
-    // stays in force until the path has passed it and the profile cannot chatter.
-    let mut horizon = 0;
+    // The farthest intervals whose speed cap and acceleration bound the profile has been told
+    // about; they only grow, so a bound once seen stays in force until the path has passed it
+    // and the profile cannot chatter.
+    let mut speed_horizon = 0;
+    let mut acceleration_horizon = 0;
     for i in 1.. {
-        let (s, ds, dds) =
-            (input.current_position[0], input.current_velocity[0], input.current_acceleration[0]);
+        let (s, ds, dds) = (input.current_position[0], input.current_velocity[0], input.current_acceleration[0]);
         let (current, _) = spline.locate(s);
-        let reach =
-            s + braking_distance(ds, dds, speed.acceleration, speed.jerk) + 2.0 * ds.max(0.0) * period;
-        horizon = horizon.max(spline.locate(reach).0);
-        input.max_velocity[0] = speed.caps[current..=horizon].iter().copied().fold(f64::INFINITY, f64::min);
+        let margin = 2.0 * ds.max(0.0) * period;
+        // Braking for a cap must be planned with the smallest acceleration bound met on the way
+        // to it. Start from the reach with the smallest bound anywhere and shrink the window
+        // while the bounds inside it allow a shorter stop: every interval that a stop with the
+        // bounds before it could reach stays inside.
+        let mut far = spline.locate(s + braking_distance(ds, dds, speed.smallest_acceleration, speed.jerk) + margin).0;
+        loop {
+            let (_, acceleration) = speed.over(current, far);
+            let shorter = spline.locate(s + braking_distance(ds, dds, acceleration, speed.jerk) + margin).0;
+            if shorter >= far {
+                break;
+            }
+            far = shorter;
+        }
+        speed_horizon = speed_horizon.max(far);
+        // An acceleration bound only needs to be in force by the time |s̈| can have come down
+        // to it, which is much nearer.
+        let settle = ds.max(0.0) * speed.largest_acceleration / speed.jerk + margin;
+        acceleration_horizon = acceleration_horizon.max(spline.locate(s + settle).0);
+        input.max_velocity[0] = speed.over(current, speed_horizon).0;
+        input.max_acceleration[0] = speed.over(current, acceleration_horizon).1;
 
         let progress =
             ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
