@@ -24,22 +24,25 @@
 //!   q̇ = P' ṡ,   q̈ = P'' ṡ² + P' s̈,   q⃛ = P''' ṡ³ + 3 P'' ṡ s̈ + P' s⃛
 //!   ```
 //!
-//!   so the profile is given `|s̈| ≤ S_a = 0.3 min_j A_j / max|P'_j|`,
-//!   `|s⃛| ≤ S_j = 0.3 min_j J_j / max|P'_j|`, and on every raw interval a speed cap `c` with
-//!   `|P'| c ≤ 0.95 V`, `|P''| c² ≤ 0.6 A` and `|P'''| c³ + 3 |P''| c S_a ≤ 0.5 J` for every
-//!   joint (exact bounds of the spline over the interval). These add up to at most 95 % of
-//!   the velocity, 90 % of the acceleration and 80 % of the jerk limit. The profile sees a cap
-//!   early enough to brake for it: the window of intervals it respects reaches a conservative
-//!   braking distance ahead and never shrinks, so it does not chatter. Where the raw
-//!   trajectory asks for more than the limits allow (a corner, a burst of rate near a
-//!   singularity) the profile slows down instead of leaving the path. The result is checked
-//!   sample by sample; should a limit still be exceeded the whole budget is scaled by 0.7 and
-//!   the profile recomputed (at most 5 attempts, reported in
+//!   so every term gets a share of the limits, from exact bounds of the spline over each raw
+//!   interval: a speed cap `c_k` with `|P'| c ≤ 0.95 V`, `|P''| c² ≤ 0.6 A`,
+//!   `|P'''| c³ ≤ 0.4 J`; one bound `|s⃛| ≤ S_j` with `|P'| S_j ≤ 0.3 J` and one global
+//!   `S_a` with `|P'| S_a ≤ 0.3 A`; and on each interval `|s̈| ≤ S_a,k`, the largest with
+//!   `3 |P''| c S_a,k ≤ 0.2 J` but at least `S_a / 4` (the cap is then lowered until
+//!   `|P'''| c³ + 3 |P''| c S_a,k ≤ 0.6 J`). That is at most 95 % of the velocity, 90 % of
+//!   the acceleration and 90 % of the jerk limit of every joint. The profile is told each cap
+//!   a braking distance ahead (planned with the smallest `s̈` bound on the way) and each `s̈`
+//!   bound the distance it takes `|s̈|` to come down to it; both windows only grow, so the
+//!   profile does not chatter. Where the raw trajectory asks for more than the limits allow
+//!   (a corner, a burst of rate near a singularity) the profile slows down instead of leaving
+//!   the path. The result is checked sample by sample; should a limit still be exceeded the
+//!   whole budget is scaled by 0.7 and the profile recomputed (at most 5 attempts, reported in
 //!   [`SmoothedTrajectory::attempts`]).
 //!
-//!   Cost: added duration, mostly the start and stop ramps (about `1/S_a + S_a/S_j` s for a
+//!   Cost: added duration, mostly the start and stop ramps (about `1/S_a + S_a/S_j` s per
 //!   ramp) and the slow-downs. Deviation: only the spline's departure from the straight
-//!   joint-space segments between raw samples, which is second order in `dt`.
+//!   joint-space segments between raw samples, which is second order in `dt` (largest at a
+//!   corner of the raw joint path, where the spline overshoots slightly).
 //!
 //! - [`SmoothingMethod::Tracking`] keeps the timing. An online n-joint Ruckig loop (Ruckig's
 //!   own limit guarantee) is given, at every raw sample time, the next raw state as its target:

@@ -48,6 +48,11 @@ impl Budget {
 const MAX_ATTEMPTS: usize = 5;
 const BUDGET_SHRINK: f64 = 0.7;
 
+/// The smallest bound on `s̈` an interval gets, as a fraction of the global one. Lower bounds
+/// let a sharp interval keep a higher cap but make every approach to it brake gently; 0.25 gave
+/// the shortest durations over the test cases (0, 0.1, 0.25, 0.5 and 1 were tried).
+const ACCELERATION_FLOOR: f64 = 0.25;
+
 /// Bounds on `s̈` (1/s) and `s⃛` (1/s²) when the raw trajectory does not move at all.
 const STILL_PARAMETER_ACCELERATION: f64 = 1e3;
 const STILL_PARAMETER_JERK: f64 = 1e5;
@@ -81,18 +86,23 @@ fn speed_limits(bounds: &[IntervalBounds], limits: &DerivativeLimits, dof: usize
         acceleration = acceleration.min(budget.parameter_acceleration * limits.acceleration[j] / peak_rate[j]);
         jerk = jerk.min(budget.parameter_jerk * limits.jerk[j] / peak_rate[j]);
     }
-    let caps: Vec<f64> = bounds.iter().map(|b| interval_cap(b, limits, dof, budget)).collect();
-    let accelerations: Vec<f64> = bounds
-        .iter()
-        .zip(&caps)
-        .map(|(b, &cap)| {
-            // The cross term 3 |P''| ṡ |s̈| of the jerk gets its own share on each interval.
-            (0..dof)
-                .filter(|&j| b.second[j] > 0.0)
-                .map(|j| budget.cross_jerk * limits.jerk[j] / (3.0 * b.second[j] * cap))
-                .fold(acceleration, f64::min)
-        })
-        .collect();
+    let mut caps = Vec::with_capacity(bounds.len());
+    let mut accelerations = Vec::with_capacity(bounds.len());
+    for b in bounds {
+        let mut cap = interval_cap(b, limits, dof, budget);
+        // The cross term 3 |P''| ṡ |s̈| of the jerk gets its own share on each interval ...
+        let local = (0..dof)
+            .filter(|&j| b.second[j] > 0.0)
+            .map(|j| budget.cross_jerk * limits.jerk[j] / (3.0 * b.second[j] * cap))
+            .fold(acceleration, f64::min);
+        // ... but no less than a fraction of the global bound, paid for by a lower cap.
+        let parameter_acceleration = local.max(ACCELERATION_FLOOR * acceleration);
+        if parameter_acceleration > local {
+            cap = jerk_limited_cap(b, limits, dof, budget, cap, parameter_acceleration);
+        }
+        caps.push(cap);
+        accelerations.push(parameter_acceleration);
+    }
     let smallest_acceleration = accelerations.iter().copied().fold(acceleration, f64::min);
     SpeedLimits { caps, accelerations, largest_acceleration: acceleration, smallest_acceleration, jerk }
 }
@@ -110,6 +120,37 @@ fn interval_cap(bounds: &IntervalBounds, limits: &DerivativeLimits, dof: usize, 
         }
         if bounds.third[j] > 0.0 {
             cap = cap.min((budget.path_jerk * limits.jerk[j] / bounds.third[j]).cbrt());
+        }
+    }
+    cap
+}
+
+/// The largest `ṡ ≤ cap` for which `|P'''| ṡ³ + 3 |P''| ṡ s̈_max` stays within the path and
+/// cross shares of the jerk limit of every joint.
+fn jerk_limited_cap(
+    bounds: &IntervalBounds,
+    limits: &DerivativeLimits,
+    dof: usize,
+    budget: Budget,
+    cap: f64,
+    parameter_acceleration: f64,
+) -> f64 {
+    let mut cap = cap;
+    for j in 0..dof {
+        let allowed = (budget.path_jerk + budget.cross_jerk) * limits.jerk[j];
+        let jerk = |c: f64| bounds.third[j] * c * c * c + 3.0 * bounds.second[j] * parameter_acceleration * c;
+        if jerk(cap) > allowed {
+            // The jerk grows monotonically with the speed: bisect for where it meets its share.
+            let (mut low, mut high) = (0.0, cap);
+            for _ in 0..60 {
+                let mid = 0.5 * (low + high);
+                if jerk(mid) > allowed {
+                    high = mid;
+                } else {
+                    low = mid;
+                }
+            }
+            cap = low;
         }
     }
     cap
