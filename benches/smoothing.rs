@@ -5,9 +5,13 @@
 //!
 //! Log (median per call, `cargo bench --bench smoothing`, which also rewrites its section of
 //! `results/benchmarks.md`):
-//! - 2026-12-13, Intel Xeon (2 cores, shared with other builds): time scaling 3.04 ms
-//!   (4204 output samples, 0.72 µs each), tracking 7.31 ms, metrics 29.2 ms (dominated by the
-//!   exact distance of every output sample to all 400 raw tool-path segments).
+//! - 2026-12-13 23:25 UTC, Intel Xeon (2 cores shared with other engineers' builds), first
+//!   time-scaling design (one global `s̈` bound): time scaling 3.04 ms (4204 output samples,
+//!   0.72 µs each), tracking 7.31 ms, metrics 29.2 ms.
+//! - 2026-12-13 23:42 UTC, same machine under load average 5.5: per-interval `s̈` bounds and
+//!   braking windows: time scaling 4.64 ms (4206 samples), tracking 10.3 ms (unchanged code, so
+//!   the load explains about 40 %), metrics 32.1 ms (dominated by the exact distance of every
+//!   output sample to all 400 raw tool-path segments).
 
 mod support;
 
