@@ -541,6 +541,19 @@ fn one_sample_is_already_at_rest() {
     assert_eq!(smoothed.samples.len(), 1);
     assert_eq!((smoothed.samples[0].q[0], smoothed.samples[0].q[1]), (0.5, -0.25));
     assert_eq!(smoothed.duration(), 0.0);
+
+    // A raw trajectory that never moves stays where it is.
+    let still = vec![padded(&[0.5, -0.25]); 30];
+    for method in [SmoothingMethod::TimeScaling, SmoothingMethod::Tracking] {
+        let smoothed = Smoother::new(&limits(2, 1.0, 1.0, 1.0), settings(method, 0.004))
+            .unwrap()
+            .smooth(&still, RAW_PERIOD)
+            .unwrap();
+        for sample in &smoothed.samples {
+            assert_eq!((sample.q[0], sample.q[1]), (0.5, -0.25), "{method:?}");
+            assert_eq!((sample.qd.amax(), sample.qdd.amax()), (0.0, 0.0), "{method:?}");
+        }
+    }
 }
 
 /// The behaviours of the ruckig wrapper that the smoother works around, checked on Ruckig

@@ -78,12 +78,18 @@ impl SpeedLimits {
     }
 }
 
-fn speed_limits(bounds: &[IntervalBounds], limits: &DerivativeLimits, dof: usize, budget: Budget) -> SpeedLimits {
+fn speed_limits(
+    bounds: &[IntervalBounds],
+    limits: &DerivativeLimits,
+    dof: usize,
+    budget: Budget,
+) -> SpeedLimits {
     let peak_rate = bounds.iter().fold(JointVector::zeros(), |peak, b| peak.sup(&b.first));
     let mut acceleration = STILL_PARAMETER_ACCELERATION;
     let mut jerk = STILL_PARAMETER_JERK;
     for j in (0..dof).filter(|&j| peak_rate[j] > 0.0) {
-        acceleration = acceleration.min(budget.parameter_acceleration * limits.acceleration[j] / peak_rate[j]);
+        acceleration =
+            acceleration.min(budget.parameter_acceleration * limits.acceleration[j] / peak_rate[j]);
         jerk = jerk.min(budget.parameter_jerk * limits.jerk[j] / peak_rate[j]);
     }
     let mut caps = Vec::with_capacity(bounds.len());
@@ -189,6 +195,7 @@ fn follow_profile(
     smoother: &Smoother,
     spline: &JointSpline,
     speed: &SpeedLimits,
+    shortest_duration: f64,
 ) -> Result<Vec<SmoothedSample>> {
     let period = smoother.settings.output_period;
     let mut ruckig = Ruckig::new_direct(1, period);
@@ -198,21 +205,24 @@ fn follow_profile(
     input.max_jerk[0] = speed.jerk;
 
     let first = spline.evaluate(0.0).position;
-    let mut samples = vec![at_rest(0.0, 0.0, &first, smoother.dof)];
+    let mut samples = Vec::with_capacity((shortest_duration / period) as usize + 2);
+    samples.push(at_rest(0.0, 0.0, &first, smoother.dof));
     // The farthest intervals whose speed cap and acceleration bound the profile has been told
     // about; they only grow, so a bound once seen stays in force until the path has passed it
     // and the profile cannot chatter.
     let mut speed_horizon = 0;
     let mut acceleration_horizon = 0;
     for i in 1.. {
-        let (s, ds, dds) = (input.current_position[0], input.current_velocity[0], input.current_acceleration[0]);
+        let (s, ds, dds) =
+            (input.current_position[0], input.current_velocity[0], input.current_acceleration[0]);
         let (current, _) = spline.locate(s);
         let margin = 2.0 * ds.max(0.0) * period;
         // Braking for a cap must be planned with the smallest acceleration bound met on the way
         // to it. Start from the reach with the smallest bound anywhere and shrink the window
         // while the bounds inside it allow a shorter stop: every interval that a stop with the
         // bounds before it could reach stays inside.
-        let mut far = spline.locate(s + braking_distance(ds, dds, speed.smallest_acceleration, speed.jerk) + margin).0;
+        let mut far =
+            spline.locate(s + braking_distance(ds, dds, speed.smallest_acceleration, speed.jerk) + margin).0;
         loop {
             let (_, acceleration) = speed.over(current, far);
             let shorter = spline.locate(s + braking_distance(ds, dds, acceleration, speed.jerk) + margin).0;
@@ -299,7 +309,7 @@ pub(super) fn smooth(
             let reason = SmoothingFailure::TooLong { max_duration: smoother.settings.max_duration };
             return Err(Error::Smoothing { step: SmoothingStep::Setup, reason });
         }
-        let samples = follow_profile(smoother, &spline, &speed)?;
+        let samples = follow_profile(smoother, &spline, &speed, shortest)?;
         match first_violation(&samples, &smoother.limits, smoother.dof, smoother.settings.output_period) {
             None => return Ok((samples, attempt)),
             Some((i, reason)) if attempt == MAX_ATTEMPTS => {
