@@ -25,6 +25,7 @@ pub mod error;
 pub mod kinematics;
 pub mod output;
 pub mod problem;
+pub mod report;
 pub mod robot;
 pub mod units;
 

@@ -1,0 +1,231 @@
+//! The report's charts, built from a validated [`ReportInput`] with [`super::svg`].
+//!
+//! Revolute joints are shown in degrees (deg, deg/s), prismatic ones in the length unit.
+
+use super::svg::{Forbidden, Histogram, HistogramSeries, LimitLine, LineChart, ScaleKind, Series};
+use super::{ReportInput, RunSeries, world_frame_index};
+use crate::kinematics::JointKind;
+use crate::robot::Joint;
+
+/// Colour of the `index`-th run, the same in every chart and the 3-D view (Tableau 10).
+pub(super) fn controller_color(index: usize) -> &'static str {
+    const PALETTE: [&str; 8] = ["#4e79a7", "#e15759", "#59a14f", "#f28e2b", "#b07aa1", "#76b7b2", "#9c755f", "#edc948"];
+    PALETTE[index % PALETTE.len()]
+}
+
+/// Size of the full-width charts (viewBox px).
+const WIDE: (f64, f64) = (980.0, 300.0);
+/// Size of the half-width charts.
+const HALF: (f64, f64) = (480.0, 280.0);
+/// Size of the per-joint charts.
+const SMALL: (f64, f64) = (320.0, 220.0);
+/// Bins of the solve-time histogram.
+const SOLVE_TIME_BINS: usize = 40;
+/// A tracking-error chart whose positive values span more than this ratio uses a log axis.
+const LOG_RATIO: f64 = 1e3;
+
+/// Every chart of the page, as SVG elements.
+#[derive(Debug, Clone)]
+pub(super) struct Charts {
+    /// Manipulability along the path, every run on one chart.
+    pub manipulability: String,
+    /// The positioner joint next to the ground (the tilt), when there is a positioner.
+    pub tilt: Option<String>,
+    /// Tool position error.
+    pub tracking: String,
+    /// Per-step solve time histogram.
+    pub solve_time: String,
+    /// One chart per joint: position against its limits.
+    pub joints: Vec<String>,
+    /// One chart per joint: rate against its limit.
+    pub rates: Vec<String>,
+}
+
+impl Charts {
+    pub(super) fn new(input: &ReportInput<'_>) -> Self {
+        let robot = input.robot;
+        let unit = robot.length_unit.symbol();
+        let runs = &input.runs;
+        let manipulability = LineChart {
+            id: "chart-manipulability".into(),
+            title: "Manipulability along the path".into(),
+            x_title: "time (s)".into(),
+            y_title: format!("w ({unit}³)"),
+            size: WIDE,
+            y_scale: ScaleKind::Linear,
+            y_from_zero: true,
+            series: run_series(runs, |run| run.manipulability.clone()),
+            limits: Vec::new(),
+            notes: Vec::new(),
+        }
+        .render();
+
+        let tilt = world_frame_index(robot).checked_sub(1).map(|j| {
+            let title = format!("Positioner tilt: q{} {}", j + 1, robot.joints[j].name);
+            joint_position_chart(input, j, "chart-tilt", title, HALF)
+        });
+
+        let errors = runs.iter().flat_map(|run| run.pos_err.iter().copied());
+        let (smallest, largest) =
+            errors.filter(|&e| e > 0.0).fold((f64::INFINITY, 0.0f64), |(lo, hi), e| (lo.min(e), hi.max(e)));
+        let log = largest > LOG_RATIO * smallest;
+        let tracking = LineChart {
+            id: "chart-tracking".into(),
+            title: "Tool position error".into(),
+            x_title: "time (s)".into(),
+            y_title: format!("|p − p_d| ({unit}){}", if log { ", log scale" } else { "" }),
+            size: HALF,
+            y_scale: if log { ScaleKind::Log } else { ScaleKind::Linear },
+            y_from_zero: true,
+            series: run_series(runs, |run| run.pos_err.clone()),
+            limits: Vec::new(),
+            notes: Vec::new(),
+        }
+        .render();
+
+        let solve_time = Histogram {
+            id: "chart-solve-time".into(),
+            title: "Per-step solve time".into(),
+            x_title: "solve time per step (µs, log scale)".into(),
+            y_title: "steps".into(),
+            size: WIDE,
+            log_x: true,
+            bins: SOLVE_TIME_BINS,
+            series: runs
+                .iter()
+                .enumerate()
+                .map(|(i, run)| HistogramSeries { name: &run.controller, color: controller_color(i), values: &run.solve_us })
+                .collect(),
+        }
+        .render();
+
+        let joints = (0..robot.dof())
+            .map(|j| {
+                let title = format!("q{} {}", j + 1, robot.joints[j].name);
+                joint_position_chart(input, j, &format!("chart-joint-{}", j + 1), title, SMALL)
+            })
+            .collect();
+        let rates = (0..robot.dof()).map(|j| joint_rate_chart(input, j)).collect();
+        Self { manipulability, tilt, tracking, solve_time, joints, rates }
+    }
+}
+
+/// One solid series per run with `values` against its time.
+fn run_series<'a>(runs: &'a [RunSeries], values: impl Fn(&RunSeries) -> Vec<f64>) -> Vec<Series<'a>> {
+    runs.iter()
+        .enumerate()
+        .map(|(i, run)| Series { name: &run.controller, color: controller_color(i), x: &run.t_s, y: values(run), dashed: false })
+        .collect()
+}
+
+/// Converts joint values of `joint` to the unit its charts show (deg or length unit).
+fn display(joint: &Joint) -> impl Fn(f64) -> f64 {
+    let revolute = joint.kind == JointKind::Revolute;
+    move |v| if revolute { v.to_degrees() } else { v }
+}
+
+fn position_unit(joint: &Joint, length_unit: &str) -> String {
+    match joint.kind {
+        JointKind::Revolute => "deg".to_string(),
+        JointKind::Prismatic => length_unit.to_string(),
+    }
+}
+
+/// Runs' (and smoothed runs') joint-`j` column of `rows` (picked by `pick`), in display units.
+fn joint_series<'a>(
+    input: &'a ReportInput<'_>,
+    j: usize,
+    pick: impl Fn(&'a RunSeries) -> [(&'a [f64], &'a [Vec<f64>]); 2],
+) -> Vec<Series<'a>> {
+    let to_display = display(&input.robot.joints[j]);
+    let mut series = Vec::new();
+    for (i, run) in input.runs.iter().enumerate() {
+        for (k, (t, rows)) in pick(run).into_iter().enumerate() {
+            if t.is_empty() {
+                continue;
+            }
+            let y = rows.iter().map(|row| to_display(row[j])).collect();
+            series.push(Series { name: &run.controller, color: controller_color(i), x: t, y, dashed: k == 1 });
+        }
+    }
+    series
+}
+
+fn joint_position_chart(input: &ReportInput<'_>, j: usize, id: &str, title: String, size: (f64, f64)) -> String {
+    let joint = &input.robot.joints[j];
+    let to_display = display(joint);
+    let series = joint_series(input, j, |run| {
+        let smoothed = run.smoothed.as_ref().map(|s| (s.t_s.as_slice(), s.q.as_slice())).unwrap_or((&[], &[]));
+        [(run.t_s.as_slice(), run.q.as_slice()), smoothed]
+    });
+    let unit = position_unit(joint, input.robot.length_unit.symbol());
+    let (limits, notes) = limits_near_data(&series, to_display(joint.limits.min), to_display(joint.limits.max), &unit);
+    LineChart {
+        id: id.to_string(),
+        title,
+        x_title: "time (s)".into(),
+        y_title: format!("position ({unit})"),
+        size,
+        y_scale: ScaleKind::Linear,
+        y_from_zero: false,
+        series,
+        limits,
+        notes,
+    }
+    .render()
+}
+
+fn joint_rate_chart(input: &ReportInput<'_>, j: usize) -> String {
+    let joint = &input.robot.joints[j];
+    let to_display = display(joint);
+    let series = joint_series(input, j, |run| {
+        let smoothed = run.smoothed.as_ref().map(|s| (s.t_s.as_slice(), s.qd.as_slice())).unwrap_or((&[], &[]));
+        [(run.t_s.as_slice(), run.qd.as_slice()), smoothed]
+    });
+    let unit = format!("{}/s", position_unit(joint, input.robot.length_unit.symbol()));
+    let limit = to_display(joint.limits.velocity);
+    let (limits, notes) = limits_near_data(&series, -limit, limit, &unit);
+    LineChart {
+        id: format!("chart-rate-{}", j + 1),
+        title: format!("q{} {} rate", j + 1, joint.name),
+        x_title: "time (s)".into(),
+        y_title: format!("rate ({unit})"),
+        size: SMALL,
+        y_scale: ScaleKind::Linear,
+        y_from_zero: true,
+        series,
+        limits,
+        notes,
+    }
+    .render()
+}
+
+/// The limit lines worth drawing for `series`: a limit far from the data (further than the
+/// data's own span, or a tenth of the allowed range when that is larger) would squash the
+/// data into a thin band, so it is named in a note instead.
+fn limits_near_data(series: &[Series<'_>], min: f64, max: f64, unit: &str) -> (Vec<LimitLine>, Vec<String>) {
+    let values = series.iter().flat_map(|s| s.y.iter().copied());
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let reach = (hi - lo).max(0.1 * (max - min));
+    let mut limits = Vec::new();
+    let mut notes = Vec::new();
+    for (value, name, forbidden, distance) in
+        [(max, "max", Forbidden::Above, max - hi), (min, "min", Forbidden::Below, lo - min)]
+    {
+        let text = format!("{name} {}", round_label(value));
+        if distance <= reach {
+            limits.push(LimitLine { value, label: text, forbidden });
+        } else {
+            let side = if forbidden == Forbidden::Above { "above" } else { "below" };
+            notes.push(format!("{text} {unit} ({side} the chart)"));
+        }
+    }
+    (limits, notes)
+}
+
+/// A limit value shown with at most 3 decimals and no trailing zeros.
+fn round_label(value: f64) -> String {
+    let text = format!("{value:.3}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    if text == "-0" { "0".to_string() } else { text.to_string() }
+}

@@ -1,0 +1,660 @@
+//! Small, dependency-free SVG charts: line charts (several series, limit lines with the
+//! forbidden side shaded, linear or logarithmic y) and overlaid histograms, with ticks at
+//! round values and labels that do not overlap.
+//!
+//! Each chart is one `<svg>` element with `id`, a `viewBox` (so it scales with the page) and
+//! one `<path class="series" data-series="NAME">` per series. A line chart also carries
+//! `data-plot-left`, `data-plot-right`, `data-x-min`, `data-x-max` (its x axis in viewBox
+//! pixels and data units) and a hidden `<line class="cursor">`, so a script can mark a time on
+//! it.
+
+use std::fmt::Write as _;
+
+/// Width of an average character relative to the font size (sans-serif), for layout.
+const CHAR_WIDTH: f64 = 0.6;
+/// Tick-label font size (viewBox px).
+const LABEL_FONT: f64 = 11.0;
+/// Title font size (viewBox px).
+const TITLE_FONT: f64 = 13.0;
+/// Height of one header row (title or legend).
+const HEADER_ROW: f64 = 18.0;
+/// Pixels per tick the axes aim for.
+const X_TICK_SPACING: f64 = 80.0;
+const Y_TICK_SPACING: f64 = 38.0;
+
+/// How values map to an axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScaleKind {
+    /// Proportional.
+    Linear,
+    /// Proportional to `log10`; values ≤ 0 are drawn at the bottom of the axis.
+    Log,
+}
+
+/// One line of a line chart.
+#[derive(Debug, Clone)]
+pub struct Series<'a> {
+    /// Legend name.
+    pub name: &'a str,
+    /// CSS colour.
+    pub color: &'a str,
+    /// x values (same length as `y`).
+    pub x: &'a [f64],
+    /// y values, in the chart's display unit.
+    pub y: Vec<f64>,
+    /// Drawn dashed (a variant of the solid series of the same name).
+    pub dashed: bool,
+}
+
+/// Which side of a limit line is out of bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Forbidden {
+    /// Values above the line are out of bounds.
+    Above,
+    /// Values below the line are out of bounds.
+    Below,
+}
+
+/// A horizontal limit line, drawn dashed with its forbidden side shaded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitLine {
+    /// y value, in the chart's display unit.
+    pub value: f64,
+    /// Short label drawn at the line's right end ("max 270").
+    pub label: String,
+    /// The out-of-bounds side.
+    pub forbidden: Forbidden,
+}
+
+/// A chart of series against a shared x axis.
+#[derive(Debug, Clone)]
+pub struct LineChart<'a> {
+    /// Element id.
+    pub id: String,
+    /// Title above the plot.
+    pub title: String,
+    /// x-axis title, with unit.
+    pub x_title: String,
+    /// y-axis title, with unit.
+    pub y_title: String,
+    /// viewBox width and height (px).
+    pub size: (f64, f64),
+    /// y-axis scale.
+    pub y_scale: ScaleKind,
+    /// Whether the y range must include 0 (linear scale only).
+    pub y_from_zero: bool,
+    /// The lines.
+    pub series: Vec<Series<'a>>,
+    /// Limit lines; each one's value is included in the y range.
+    pub limits: Vec<LimitLine>,
+    /// Short notes drawn in the plot's top-left corner (e.g. limits outside the range).
+    pub notes: Vec<String>,
+}
+
+/// Overlaid histograms of several value sets on shared bins.
+#[derive(Debug, Clone)]
+pub struct Histogram<'a> {
+    /// Element id.
+    pub id: String,
+    /// Title above the plot.
+    pub title: String,
+    /// x-axis title, with unit.
+    pub x_title: String,
+    /// y-axis title.
+    pub y_title: String,
+    /// viewBox width and height (px).
+    pub size: (f64, f64),
+    /// Logarithmic bins and x axis (values ≤ 0 go into the first bin).
+    pub log_x: bool,
+    /// Number of bins.
+    pub bins: usize,
+    /// The value sets.
+    pub series: Vec<HistogramSeries<'a>>,
+}
+
+/// One value set of a [`Histogram`]; its median is marked with a dashed line.
+#[derive(Debug, Clone)]
+pub struct HistogramSeries<'a> {
+    /// Legend name.
+    pub name: &'a str,
+    /// CSS colour.
+    pub color: &'a str,
+    /// The values.
+    pub values: &'a [f64],
+}
+
+/// Escapes text for SVG/HTML text and attribute values.
+pub fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// An axis: data range, scale and the ticks to label, mapped onto a pixel interval.
+#[derive(Debug, Clone)]
+struct Axis {
+    kind: ScaleKind,
+    lo: f64,
+    hi: f64,
+    /// `(value, label)`; a `None` label is a minor tick.
+    ticks: Vec<(f64, Option<String>)>,
+    /// Power of ten divided out of the labels and shown in the axis title (linear only).
+    exponent: i32,
+    pixel_lo: f64,
+    pixel_hi: f64,
+}
+
+impl Axis {
+    /// An axis over data in `[lo, hi]` with about `target` labelled ticks.
+    fn new(kind: ScaleKind, lo: f64, hi: f64, target: usize) -> Self {
+        match kind {
+            ScaleKind::Linear => Self::linear(lo, hi, target),
+            ScaleKind::Log => Self::log(lo, hi),
+        }
+    }
+
+    fn linear(lo: f64, hi: f64, target: usize) -> Self {
+        let (lo, hi) = widen_if_flat(lo, hi);
+        let step = nice_step((hi - lo) / target.max(2) as f64);
+        let lo = (lo / step).floor() * step;
+        let hi = (hi / step).ceil() * step;
+        let largest = lo.abs().max(hi.abs());
+        let exponent = if !(1e-2..1e5).contains(&largest) { 3 * (largest.log10() / 3.0).floor() as i32 } else { 0 };
+        let divisor = 10f64.powi(exponent);
+        let decimals = step_decimals(step / divisor);
+        let count = ((hi - lo) / step).round() as usize;
+        let ticks = (0..=count)
+            .map(|i| {
+                let value = lo + i as f64 * step;
+                (value, Some(format_fixed(value / divisor, decimals)))
+            })
+            .collect();
+        Self { kind: ScaleKind::Linear, lo, hi, ticks, exponent, pixel_lo: 0.0, pixel_hi: 1.0 }
+    }
+
+    fn log(lo: f64, hi: f64) -> Self {
+        let hi = if hi > 0.0 { hi } else { 1.0 };
+        let lo = if lo > 0.0 && lo < hi { lo } else { hi / 10.0 };
+        let first = lo.log10().floor() as i32;
+        let last = (hi.log10().ceil() as i32).max(first + 1);
+        let decades = last - first;
+        let label_every = (decades / 7 + 1) as usize;
+        let mut ticks = Vec::new();
+        for (i, k) in (first..=last).enumerate() {
+            let decade = 10f64.powi(k);
+            ticks.push((decade, (i % label_every == 0).then(|| power_of_ten_label(k))));
+            if k == last {
+                break;
+            }
+            for m in 2..10 {
+                let labelled = decades <= 1 && (m == 2 || m == 5) && (-2..=4).contains(&k);
+                let value = m as f64 * decade;
+                ticks.push((value, labelled.then(|| format_fixed(value, (-k).max(0) as usize))));
+            }
+        }
+        let (lo, hi) = (10f64.powi(first), 10f64.powi(last));
+        Self { kind: ScaleKind::Log, lo, hi, ticks, exponent: 0, pixel_lo: 0.0, pixel_hi: 1.0 }
+    }
+
+    fn placed(mut self, pixel_lo: f64, pixel_hi: f64) -> Self {
+        self.pixel_lo = pixel_lo;
+        self.pixel_hi = pixel_hi;
+        self
+    }
+
+    /// Pixel position of `value`, clamped to the axis for values a log scale cannot show.
+    fn map(&self, value: f64) -> f64 {
+        let fraction = match self.kind {
+            ScaleKind::Linear => (value - self.lo) / (self.hi - self.lo),
+            ScaleKind::Log => (value.max(self.lo).log10() - self.lo.log10()) / (self.hi.log10() - self.lo.log10()),
+        };
+        self.pixel_lo + fraction * (self.pixel_hi - self.pixel_lo)
+    }
+
+    fn widest_label(&self) -> usize {
+        self.ticks.iter().filter_map(|(_, l)| l.as_ref()).map(|l| l.chars().count()).max().unwrap_or(1)
+    }
+
+    /// `title` with the divided-out power of ten, if any.
+    fn title(&self, title: &str) -> String {
+        match self.exponent {
+            0 => title.to_string(),
+            e => format!("{title} ×{}", power_of_ten_label(e)),
+        }
+    }
+}
+
+/// `[lo, hi]` widened when it is (almost) a single value, so that it has a visible extent.
+fn widen_if_flat(lo: f64, hi: f64) -> (f64, f64) {
+    let span = hi - lo;
+    let size = lo.abs().max(hi.abs());
+    if span > 1e-9 * size && span > 0.0 {
+        return (lo, hi);
+    }
+    let half = if size > 0.0 { 0.1 * size } else { 1.0 };
+    (lo - half, hi + half)
+}
+
+/// The smallest of 1, 2, 2.5, 5 × 10^k at least `rough`.
+fn nice_step(rough: f64) -> f64 {
+    let power = 10f64.powf(rough.log10().floor());
+    let fraction = rough / power;
+    let nice = [1.0, 2.0, 2.5, 5.0, 10.0].into_iter().find(|&n| fraction <= n * (1.0 + 1e-9)).unwrap_or(10.0);
+    nice * power
+}
+
+/// Decimal places that show every multiple of `step` exactly.
+fn step_decimals(step: f64) -> usize {
+    (0..12).find(|&d| ((step * 10f64.powi(d as i32)).round() - step * 10f64.powi(d as i32)).abs() < 1e-6).unwrap_or(12)
+}
+
+fn format_fixed(value: f64, decimals: usize) -> String {
+    let text = format!("{value:.decimals$}");
+    // "-0" and "-0.00" read as a different number than the tick means.
+    if text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') { text.trim_start_matches('-').to_string() } else { text }
+}
+
+/// `10ᵏ` with a superscript exponent, or a plain number between 0.01 and 10000.
+fn power_of_ten_label(k: i32) -> String {
+    if (-2..=4).contains(&k) {
+        return format_fixed(10f64.powi(k), (-k).max(0) as usize);
+    }
+    let superscript: String = k
+        .to_string()
+        .chars()
+        .map(|c| match c {
+            '-' => '⁻',
+            digit => ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'][digit.to_digit(10).unwrap_or(0) as usize],
+        })
+        .collect();
+    format!("10{superscript}")
+}
+
+fn text_width(text: &str, font: f64) -> f64 {
+    text.chars().count() as f64 * font * CHAR_WIDTH
+}
+
+/// The plot rectangle inside a chart and the header rows above it.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    left: f64,
+    top: f64,
+    right: f64,
+    bottom: f64,
+}
+
+/// Legend entries `(name, colour, dashed)` laid out after the title; returns the SVG and the
+/// number of header rows used.
+fn header(title: &str, legend: &[(String, String, bool)], width: f64) -> (String, usize) {
+    let mut svg = format!(
+        r#"<text class="title" x="10" y="{:.1}" font-size="{TITLE_FONT}" font-weight="600">{}</text>"#,
+        HEADER_ROW - 4.0,
+        escape(title)
+    );
+    let entry_width = |name: &str| 22.0 + text_width(name, LABEL_FONT) + 12.0;
+    let legend_width: f64 = legend.iter().map(|(n, _, _)| entry_width(n)).sum();
+    let title_end = 10.0 + text_width(title, TITLE_FONT) + 16.0;
+    let mut rows = 1;
+    let (mut x, mut y) = if title_end + legend_width <= width - 8.0 {
+        (width - 8.0 - legend_width, HEADER_ROW - 4.0)
+    } else {
+        rows += 1;
+        (10.0, 2.0 * HEADER_ROW - 4.0)
+    };
+    for (name, color, dashed) in legend {
+        if x + entry_width(name) > width - 4.0 && x > 10.0 {
+            rows += 1;
+            x = 10.0;
+            y += HEADER_ROW;
+        }
+        let dash = if *dashed { r#" stroke-dasharray="4 3""# } else { "" };
+        let _ = write!(
+            svg,
+            r#"<g class="legend-entry"><line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}" stroke-width="2.5"{dash}/><text x="{:.1}" y="{:.1}" font-size="{LABEL_FONT}">{}</text></g>"#,
+            x,
+            y - 4.0,
+            x + 18.0,
+            y - 4.0,
+            escape(color),
+            x + 22.0,
+            y,
+            escape(name)
+        );
+        x += entry_width(name);
+    }
+    (svg, rows)
+}
+
+/// Gridlines, ticks, labels and axis titles of a plot.
+fn axes(svg: &mut String, frame: Frame, x: &Axis, y: &Axis, x_title: &str, y_title: &str, size: (f64, f64)) {
+    svg.push_str(r#"<g class="axes">"#);
+    for (value, label) in &y.ticks {
+        let py = y.map(*value);
+        if label.is_some() {
+            let _ = write!(svg, r##"<line class="grid" x1="{:.1}" y1="{py:.1}" x2="{:.1}" y2="{py:.1}" stroke="#e3e6ea"/>"##, frame.left, frame.right);
+        }
+        let tick = if label.is_some() { 5.0 } else { 3.0 };
+        let _ = write!(svg, r##"<line x1="{:.1}" y1="{py:.1}" x2="{:.1}" y2="{py:.1}" stroke="#555"/>"##, frame.left - tick, frame.left);
+        if let Some(label) = label {
+            let _ = write!(svg, r#"<text x="{:.1}" y="{:.1}" font-size="{LABEL_FONT}" text-anchor="end">{}</text>"#, frame.left - 8.0, py + 4.0, escape(label));
+        }
+    }
+    for (value, label) in &x.ticks {
+        let px = x.map(*value);
+        if label.is_some() {
+            let _ = write!(svg, r##"<line class="grid" x1="{px:.1}" y1="{:.1}" x2="{px:.1}" y2="{:.1}" stroke="#eef0f3"/>"##, frame.top, frame.bottom);
+        }
+        let tick = if label.is_some() { 5.0 } else { 3.0 };
+        let _ = write!(svg, r##"<line x1="{px:.1}" y1="{:.1}" x2="{px:.1}" y2="{:.1}" stroke="#555"/>"##, frame.bottom, frame.bottom + tick);
+        if let Some(label) = label {
+            let _ = write!(svg, r#"<text x="{px:.1}" y="{:.1}" font-size="{LABEL_FONT}" text-anchor="middle">{}</text>"#, frame.bottom + 17.0, escape(label));
+        }
+    }
+    let _ = write!(
+        svg,
+        r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="#888"/>"##,
+        frame.left,
+        frame.top,
+        frame.right - frame.left,
+        frame.bottom - frame.top
+    );
+    let _ = write!(
+        svg,
+        r#"<text class="axis-title" x="{:.1}" y="{:.1}" font-size="{LABEL_FONT}" text-anchor="middle">{}</text>"#,
+        (frame.left + frame.right) / 2.0,
+        size.1 - 6.0,
+        escape(&x.title(x_title))
+    );
+    let middle = (frame.top + frame.bottom) / 2.0;
+    let _ = write!(
+        svg,
+        r#"<text class="axis-title" x="14" y="{middle:.1}" font-size="{LABEL_FONT}" text-anchor="middle" transform="rotate(-90 14 {middle:.1})">{}</text>"#,
+        escape(&y.title(y_title))
+    );
+    svg.push_str("</g>");
+}
+
+/// The plot rectangle for a chart of `size` with `header_rows` header rows and y labels of
+/// up to `label_chars` characters.
+fn plot_frame(size: (f64, f64), header_rows: usize, label_chars: usize) -> Frame {
+    Frame {
+        left: 24.0 + 8.0 + label_chars as f64 * LABEL_FONT * CHAR_WIDTH + 4.0,
+        top: header_rows as f64 * HEADER_ROW + 10.0,
+        right: size.0 - 14.0,
+        bottom: size.1 - 40.0,
+    }
+}
+
+fn open_svg(svg: &mut String, id: &str, class: &str, size: (f64, f64), data: &str) {
+    let _ = write!(
+        svg,
+        r#"<svg class="chart {class}" id="{}" viewBox="0 0 {} {}" role="img"{data}>"#,
+        escape(id),
+        size.0,
+        size.1
+    );
+}
+
+fn clip(svg: &mut String, id: &str, frame: Frame) -> String {
+    let clip_id = format!("{}-clip", escape(id));
+    let _ = write!(
+        svg,
+        r#"<defs><clipPath id="{clip_id}"><rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}"/></clipPath></defs>"#,
+        frame.left,
+        frame.top - 1.0,
+        frame.right - frame.left,
+        frame.bottom - frame.top + 2.0
+    );
+    clip_id
+}
+
+fn min_max(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    values.fold(None, |range, v| match range {
+        None => Some((v, v)),
+        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+    })
+}
+
+impl LineChart<'_> {
+    /// The chart as one `<svg>` element.
+    pub fn render(&self) -> String {
+        let mut legend: Vec<(String, String, bool)> = Vec::new();
+        for series in self.series.iter().filter(|s| !s.dashed) {
+            if !legend.iter().any(|(name, _, _)| name == series.name) {
+                legend.push((series.name.to_string(), series.color.to_string(), false));
+            }
+        }
+        if self.series.iter().any(|s| s.dashed) {
+            legend.push(("smoothed".to_string(), "#777".to_string(), true));
+        }
+        let (header_svg, rows) = header(&self.title, &legend, self.size.0);
+
+        let x_range = min_max(self.series.iter().flat_map(|s| s.x.iter().copied())).unwrap_or((0.0, 1.0));
+        let y_values = self.series.iter().flat_map(|s| s.y.iter().copied());
+        let y_values: Vec<f64> = match self.y_scale {
+            ScaleKind::Linear => y_values.chain(self.limits.iter().map(|l| l.value)).collect(),
+            ScaleKind::Log => y_values.filter(|&v| v > 0.0).collect(),
+        };
+        let (mut y_lo, mut y_hi) = min_max(y_values.into_iter()).unwrap_or((0.0, 1.0));
+        if self.y_from_zero && self.y_scale == ScaleKind::Linear {
+            (y_lo, y_hi) = (y_lo.min(0.0), y_hi.max(0.0));
+        }
+        let frame0 = plot_frame(self.size, rows, 1);
+        let y_target = ((frame0.bottom - frame0.top) / Y_TICK_SPACING).round() as usize;
+        let y_axis = Axis::new(self.y_scale, y_lo, y_hi, y_target);
+        let frame = plot_frame(self.size, rows, y_axis.widest_label());
+        let y_axis = y_axis.placed(frame.bottom, frame.top);
+        let x_target = ((frame.right - frame.left) / X_TICK_SPACING).round() as usize;
+        let x_axis = Axis::new(ScaleKind::Linear, x_range.0, x_range.1, x_target).placed(frame.left, frame.right);
+
+        let data = format!(
+            r#" data-plot-left="{:.1}" data-plot-right="{:.1}" data-x-min="{}" data-x-max="{}""#,
+            frame.left, frame.right, x_axis.lo, x_axis.hi
+        );
+        let mut svg = String::new();
+        open_svg(&mut svg, &self.id, "line-chart", self.size, &data);
+        let clip_id = clip(&mut svg, &self.id, frame);
+        svg.push_str(&header_svg);
+        for limit in &self.limits {
+            let py = y_axis.map(limit.value);
+            let edge = match limit.forbidden {
+                Forbidden::Above => frame.top,
+                Forbidden::Below => frame.bottom,
+            };
+            let _ = write!(
+                svg,
+                r##"<rect class="forbidden" x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="#d62728" fill-opacity="0.07"/>"##,
+                frame.left,
+                py.min(edge),
+                frame.right - frame.left,
+                (py - edge).abs()
+            );
+        }
+        axes(&mut svg, frame, &x_axis, &y_axis, &self.x_title, &self.y_title, self.size);
+        for limit in &self.limits {
+            let py = y_axis.map(limit.value);
+            let label_y = match limit.forbidden {
+                Forbidden::Above => py - 4.0,
+                Forbidden::Below => py + 12.0,
+            };
+            let _ = write!(
+                svg,
+                r##"<line class="limit" x1="{:.1}" y1="{py:.1}" x2="{:.1}" y2="{py:.1}" stroke="#d62728" stroke-width="1.2" stroke-dasharray="6 4"/><text class="limit-label" x="{:.1}" y="{label_y:.1}" font-size="10" fill="#b22222" text-anchor="end">{}</text>"##,
+                frame.left,
+                frame.right,
+                frame.right - 4.0,
+                escape(&limit.label)
+            );
+        }
+        let _ = write!(svg, r#"<g clip-path="url(#{clip_id})">"#);
+        for series in &self.series {
+            let mut d = String::with_capacity(series.y.len() * 14);
+            for (i, (&x, &y)) in series.x.iter().zip(&series.y).enumerate() {
+                let _ = write!(d, "{}{:.1},{:.1}", if i == 0 { 'M' } else { 'L' }, x_axis.map(x), y_axis.map(y));
+            }
+            let dash = if series.dashed { r#" stroke-dasharray="5 3""# } else { "" };
+            let _ = write!(
+                svg,
+                r#"<path class="series" data-series="{}" data-kind="{}" d="{d}" fill="none" stroke="{}" stroke-width="1.6" stroke-linejoin="round"{dash}/>"#,
+                escape(series.name),
+                if series.dashed { "smoothed" } else { "raw" },
+                escape(series.color)
+            );
+        }
+        svg.push_str("</g>");
+        for (i, note) in self.notes.iter().enumerate() {
+            let _ = write!(
+                svg,
+                r##"<text class="note" x="{:.1}" y="{:.1}" font-size="10" fill="#666">{}</text>"##,
+                frame.left + 6.0,
+                frame.top + 13.0 + 12.0 * i as f64,
+                escape(note)
+            );
+        }
+        let _ = write!(
+            svg,
+            r##"<line class="cursor" x1="0" y1="{:.1}" x2="0" y2="{:.1}" stroke="#222" stroke-width="1" stroke-opacity="0.55" visibility="hidden"/>"##,
+            frame.top,
+            frame.bottom
+        );
+        svg.push_str("</svg>");
+        svg
+    }
+}
+
+impl Histogram<'_> {
+    /// The chart as one `<svg>` element.
+    pub fn render(&self) -> String {
+        let legend: Vec<(String, String, bool)> =
+            self.series.iter().map(|s| (s.name.to_string(), s.color.to_string(), false)).collect();
+        let (header_svg, rows) = header(&self.title, &legend, self.size.0);
+        let all = self.series.iter().flat_map(|s| s.values.iter().copied());
+        let positive = |v: &f64| !self.log_x || *v > 0.0;
+        let (lo, hi) = min_max(all.filter(positive)).unwrap_or((1.0, 10.0));
+        let (lo, hi) = if self.log_x { (lo, hi.max(lo * 1.5)) } else { widen_if_flat(lo, hi) };
+        let bins = self.bins.max(1);
+        let edges: Vec<f64> = (0..=bins)
+            .map(|i| {
+                let f = i as f64 / bins as f64;
+                if self.log_x { lo * (hi / lo).powf(f) } else { lo + f * (hi - lo) }
+            })
+            .collect();
+        let bin_of = |v: f64| -> usize {
+            let f = if self.log_x { (v.max(lo) / lo).ln() / (hi / lo).ln() } else { (v - lo) / (hi - lo) };
+            ((f * bins as f64).floor().max(0.0) as usize).min(bins - 1)
+        };
+        let counts: Vec<Vec<usize>> = self
+            .series
+            .iter()
+            .map(|s| {
+                let mut c = vec![0; bins];
+                s.values.iter().for_each(|&v| c[bin_of(v)] += 1);
+                c
+            })
+            .collect();
+        let peak = counts.iter().flatten().copied().max().unwrap_or(1).max(1);
+
+        let frame0 = plot_frame(self.size, rows, 1);
+        let y_target = ((frame0.bottom - frame0.top) / Y_TICK_SPACING).round() as usize;
+        let y_axis = Axis::new(ScaleKind::Linear, 0.0, peak as f64, y_target);
+        let frame = plot_frame(self.size, rows, y_axis.widest_label());
+        let y_axis = y_axis.placed(frame.bottom, frame.top);
+        let x_kind = if self.log_x { ScaleKind::Log } else { ScaleKind::Linear };
+        let x_target = ((frame.right - frame.left) / X_TICK_SPACING).round() as usize;
+        let x_axis = Axis::new(x_kind, lo, hi, x_target).placed(frame.left, frame.right);
+
+        let mut svg = String::new();
+        open_svg(&mut svg, &self.id, "histogram", self.size, "");
+        svg.push_str(&header_svg);
+        axes(&mut svg, frame, &x_axis, &y_axis, &self.x_title, &self.y_title, self.size);
+        for (series, counts) in self.series.iter().zip(&counts) {
+            let mut d = format!("M{:.1},{:.1}", x_axis.map(edges[0]), y_axis.map(0.0));
+            for (i, &count) in counts.iter().enumerate() {
+                let py = y_axis.map(count as f64);
+                let _ = write!(d, "L{:.1},{py:.1}L{:.1},{py:.1}", x_axis.map(edges[i]), x_axis.map(edges[i + 1]));
+            }
+            let _ = write!(d, "L{:.1},{:.1}Z", x_axis.map(edges[bins]), y_axis.map(0.0));
+            let _ = write!(
+                svg,
+                r#"<path class="series" data-series="{}" d="{d}" fill="{color}" fill-opacity="0.18" stroke="{color}" stroke-width="1.5" stroke-linejoin="round"/>"#,
+                escape(series.name),
+                color = escape(series.color)
+            );
+        }
+        for series in &self.series {
+            let mut sorted = series.values.to_vec();
+            sorted.sort_by(f64::total_cmp);
+            let median = super::summary::nearest_rank_percentile(&sorted, 50.0);
+            let px = x_axis.map(median);
+            let _ = write!(
+                svg,
+                r#"<line class="median" data-series="{}" x1="{px:.1}" y1="{:.1}" x2="{px:.1}" y2="{:.1}" stroke="{}" stroke-width="1.3" stroke-dasharray="4 3"/>"#,
+                escape(series.name),
+                frame.top,
+                frame.bottom,
+                escape(series.color)
+            );
+        }
+        let _ = write!(
+            svg,
+            r##"<text class="note" x="{:.1}" y="{:.1}" font-size="10" fill="#666">dashed: median</text>"##,
+            frame.right - 6.0 - text_width("dashed: median", 10.0),
+            frame.top + 13.0
+        );
+        svg.push_str("</svg>");
+        svg
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nice_steps_are_one_two_two_and_a_half_or_five_times_a_power_of_ten() {
+        assert_eq!(nice_step(0.7), 1.0);
+        assert_eq!(nice_step(1.3), 2.0);
+        assert_eq!(nice_step(2.2), 2.5);
+        assert_eq!(nice_step(3.0), 5.0);
+        assert_eq!(nice_step(7.0), 10.0);
+        assert!((nice_step(0.013) - 0.02).abs() < 1e-15);
+    }
+
+    #[test]
+    fn linear_ticks_cover_the_data_at_round_values() {
+        let axis = Axis::linear(-0.3, 16.7, 5);
+        assert!(axis.lo <= -0.3 && axis.hi >= 16.7);
+        let labels: Vec<&str> = axis.ticks.iter().filter_map(|(_, l)| l.as_deref()).collect();
+        assert_eq!(labels, ["-5", "0", "5", "10", "15", "20"]);
+    }
+
+    #[test]
+    fn large_values_move_their_power_of_ten_into_the_title() {
+        let axis = Axis::linear(0.0, 3.2e9, 4);
+        assert_eq!(axis.exponent, 9);
+        assert_eq!(axis.title("w (mm³)"), "w (mm³) ×10⁹");
+        assert!(axis.ticks.iter().all(|(_, l)| l.as_ref().is_some_and(|l| l.len() <= 3)));
+    }
+
+    #[test]
+    fn log_ticks_are_decades() {
+        let axis = Axis::log(3e-6, 4e-3);
+        let labels: Vec<&str> = axis.ticks.iter().filter_map(|(_, l)| l.as_deref()).collect();
+        assert_eq!(labels, ["10⁻⁶", "10⁻⁵", "10⁻⁴", "10⁻³", "0.01"]);
+    }
+
+    #[test]
+    fn negative_zero_is_printed_as_zero() {
+        assert_eq!(format_fixed(-0.0001, 2), "0.00");
+        assert_eq!(format_fixed(-1.5, 1), "-1.5");
+    }
+}

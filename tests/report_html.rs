@@ -1,0 +1,290 @@
+//! The HTML report's structure, checked against its input: self-contained, one series per
+//! controller in every chart, embedded numbers equal to the input, embedded frames equal to
+//! forward kinematics in the world frame.
+
+mod report_support;
+
+use report_support::{paper_report, paper_robot, resampled, smooth_run};
+use rp_planner::kinematics::forward_kinematics;
+use rp_planner::report::{
+    FRAME_ROTATION_QUANTUM, ReportInput, RunSummary, frame_length_quantum, nearest_rank_percentile,
+    render_html, write_html,
+};
+use rp_planner::{Origin, Problem, Robot};
+use serde_json::Value;
+
+const CONTROLLERS: [&str; 3] = ["pinv", "projection", "qp"];
+
+fn three_runs(robot: &Robot, steps: usize) -> Vec<rp_planner::report::RunSeries> {
+    CONTROLLERS.iter().enumerate().map(|(i, name)| smooth_run(robot, name, i, steps)).collect()
+}
+
+/// The text of the `<svg>` element with `id`.
+fn chart<'a>(html: &'a str, id: &str) -> &'a str {
+    let start = html.find(&format!(r#"id="{id}""#)).unwrap_or_else(|| panic!("chart {id} missing"));
+    let start = html[..start].rfind("<svg").expect("chart is an svg element");
+    let end = start + html[start..].find("</svg>").expect("svg is closed");
+    &html[start..end]
+}
+
+fn embedded_data(html: &str) -> Value {
+    let open = r#"<script type="application/json" id="rp-data">"#;
+    let start = html.find(open).expect("embedded data") + open.len();
+    let end = start + html[start..].find("</script>").expect("data script closed");
+    serde_json::from_str(&html[start..end]).expect("embedded data is JSON")
+}
+
+fn numbers(value: &Value) -> Vec<f64> {
+    match value {
+        Value::Array(items) => items.iter().flat_map(numbers).collect(),
+        Value::Number(n) => vec![n.as_f64().expect("finite number")],
+        other => panic!("not a number: {other}"),
+    }
+}
+
+#[test]
+fn the_page_fetches_nothing() {
+    let robot = paper_robot();
+    let html = render_html(&paper_report(&robot, three_runs(&robot, 120))).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    for forbidden in ["http://", "https://", "src=", "<link", "@import", "<iframe", "fetch(", "XMLHttpRequest"] {
+        assert!(!html.contains(forbidden), "page contains `{forbidden}`");
+    }
+    // The only url() references are the charts' own clip paths.
+    for (at, _) in html.match_indices("url(") {
+        assert!(html[at..].starts_with("url(#"), "external url() at byte {at}");
+    }
+    assert_eq!(html.matches("<script").count(), 2, "one data script and one inline viewer script");
+}
+
+#[test]
+fn every_chart_has_one_series_per_controller() {
+    let robot = paper_robot();
+    let mut runs = three_runs(&robot, 150);
+    let html = render_html(&paper_report(&robot, runs.clone())).unwrap();
+    let series = |id: &str| chart(&html, id).matches(r#"<path class="series""#).count();
+    for id in ["chart-manipulability", "chart-tilt", "chart-tracking", "chart-solve-time"] {
+        assert_eq!(series(id), CONTROLLERS.len(), "{id}");
+    }
+    for j in 1..=robot.dof() {
+        assert_eq!(series(&format!("chart-joint-{j}")), CONTROLLERS.len(), "joint {j}");
+        assert_eq!(series(&format!("chart-rate-{j}")), CONTROLLERS.len(), "rate {j}");
+    }
+    for name in CONTROLLERS {
+        let manipulability = chart(&html, "chart-manipulability");
+        assert!(manipulability.contains(&format!(r#"data-series="{name}""#)), "{name} in the manipulability chart");
+    }
+    // One point per step: "M" then one "L" per further step.
+    let manipulability = chart(&html, "chart-manipulability");
+    let first = manipulability.find(r#"<path class="series""#).unwrap();
+    let path = &manipulability[first..first + manipulability[first..].find("/>").unwrap()];
+    assert_eq!(path.matches('L').count() + 1, 150);
+    // The tilt chart shows the positioner joint next to the ground: q2 for the paper's chain.
+    assert!(chart(&html, "chart-tilt").contains("q2 tilt"));
+
+    // A smoothed trajectory adds one dashed series per run to the joint charts only.
+    runs[1].smoothed = Some(resampled(&runs[1]));
+    let html = render_html(&paper_report(&robot, runs)).unwrap();
+    let joint = chart(&html, "chart-joint-3");
+    assert_eq!(joint.matches(r#"<path class="series""#).count(), CONTROLLERS.len() + 1);
+    assert_eq!(joint.matches(r#"data-kind="smoothed""#).count(), 1);
+    assert_eq!(chart(&html, "chart-rate-3").matches(r#"data-kind="smoothed""#).count(), 1);
+    assert_eq!(chart(&html, "chart-manipulability").matches(r#"<path class="series""#).count(), CONTROLLERS.len());
+}
+
+#[test]
+fn embedded_numbers_equal_the_input() {
+    let robot = paper_robot();
+    let runs = three_runs(&robot, 200);
+    let html = render_html(&paper_report(&robot, runs.clone())).unwrap();
+    let data = embedded_data(&html);
+    assert_eq!(data["length_unit"], "in");
+    assert_eq!(numbers(&data["seam"]), [4.0, 4.0, 2.0, 4.0, -4.0, 2.0]);
+    let embedded = data["runs"].as_array().unwrap();
+    assert_eq!(embedded.len(), runs.len());
+    for (run, json) in runs.iter().zip(embedded) {
+        assert_eq!(json["controller"], run.controller.as_str());
+        // Exact: the embedded JSON round-trips every f64.
+        assert_eq!(numbers(&json["t_s"]), run.t_s);
+        assert_eq!(numbers(&json["q"]), run.q.concat());
+        assert_eq!(numbers(&json["manipulability"]), run.manipulability);
+        assert_eq!(numbers(&json["pos_err"]), run.pos_err);
+    }
+    let joints = data["robot"]["joints"].as_array().unwrap();
+    for (joint, json) in robot.joints.iter().zip(joints) {
+        assert_eq!(json["name"], joint.name.as_str());
+        assert_eq!(json["min"].as_f64().unwrap(), joint.limits.min);
+        assert_eq!(json["max"].as_f64().unwrap(), joint.limits.max);
+        assert_eq!(json["velocity"].as_f64().unwrap(), joint.limits.velocity);
+    }
+}
+
+#[test]
+fn embedded_frames_are_forward_kinematics_seen_from_the_positioner_base() {
+    let robot = paper_robot();
+    let runs = three_runs(&robot, 120);
+    let html = render_html(&paper_report(&robot, runs.clone())).unwrap();
+    let data = embedded_data(&html);
+    // The chain is table → rotary → tilt → arm: the link after the two positioner joints is
+    // the positioner base, frame 2.
+    assert_eq!(data["world_frame"], 2);
+    let length_tolerance = 0.5 * frame_length_quantum(&robot) + 1e-12;
+    assert!(frame_length_quantum(&robot) <= 1e-6 * robot.length_scale());
+    let rotation_tolerance = 0.5 * FRAME_ROTATION_QUANTUM + 1e-12;
+    for (run, json) in runs.iter().zip(data["runs"].as_array().unwrap()) {
+        let frames = json["frames"].as_array().unwrap();
+        assert_eq!(frames.len(), run.len());
+        for (step, (q, embedded)) in run.q.iter().zip(frames).enumerate() {
+            let fk = forward_kinematics(&robot.chain, &robot.chain.joint_vector(q).unwrap());
+            let world_inverse = fk.frame(2).inverse();
+            let embedded = embedded.as_array().unwrap();
+            assert_eq!(embedded.len(), robot.dof() + 1);
+            for (i, frame) in embedded.iter().enumerate() {
+                let values = numbers(frame);
+                let pose = world_inverse * fk.frame(i);
+                let rotation = pose.rotation.matrix();
+                let expected = [
+                    pose.translation.vector.x,
+                    pose.translation.vector.y,
+                    pose.translation.vector.z,
+                    rotation[(0, 0)],
+                    rotation[(1, 0)],
+                    rotation[(2, 0)],
+                    rotation[(0, 2)],
+                    rotation[(1, 2)],
+                    rotation[(2, 2)],
+                ];
+                for (k, (got, want)) in values.iter().zip(expected).enumerate() {
+                    let tolerance = if k < 3 { length_tolerance } else { rotation_tolerance };
+                    assert!((got - want).abs() <= tolerance, "step {step} frame {i} entry {k}: {got} vs {want}");
+                }
+            }
+            // Seen from the positioner base, the robot base does not move and the waist
+            // frame sits d3 = 5.04 in above it on the waist axis, whatever q is.
+            let base = numbers(&embedded[2]);
+            assert!(base[..3].iter().all(|v| v.abs() <= length_tolerance), "step {step}: base moved: {base:?}");
+            let waist = numbers(&embedded[3]);
+            assert!(waist[0].abs() <= length_tolerance && waist[1].abs() <= length_tolerance);
+            assert!((waist[2] - 5.04).abs() <= length_tolerance);
+            // The torch's trace is the tool point in the table frame.
+            let tool = numbers(&json["tool_table"][step]);
+            let want = fk.tool_point();
+            for k in 0..3 {
+                assert!((tool[k] - want[k]).abs() <= length_tolerance);
+            }
+        }
+    }
+}
+
+#[test]
+fn limits_near_the_data_are_drawn_and_violations_counted() {
+    let tight = Problem::load(Origin::Builtin("rhino_xr3_positioner_tight.toml")).unwrap().robot;
+    let mut run = smooth_run(&tight, "projection", 0, 250);
+    // Push the waist past its upper limit in the middle of the run.
+    let waist_max = tight.joints[2].limits.max;
+    for (k, q) in run.q.iter_mut().enumerate() {
+        q[2] = waist_max - 0.2 + 0.4 * (k as f64 / 249.0);
+    }
+    let expected_steps = run.q.iter().filter(|q| tight.position_limit_violations(q).len() > 0).count();
+    assert!(expected_steps > 0);
+    let summary = RunSummary::of(&run, &tight);
+    assert_eq!(summary.position_violation_steps, expected_steps);
+    let (joint, amount) = summary.worst_position_violation.unwrap();
+    let worst_by_hand = run
+        .q
+        .iter()
+        .flat_map(|q| q.iter().zip(&tight.joints).map(|(v, j)| (j.limits.min - v).max(v - j.limits.max)))
+        .fold(0.0, f64::max);
+    assert!((amount - worst_by_hand).abs() < 1e-12 && amount > 0.19);
+    assert_eq!(joint, 2);
+
+    let html = render_html(&ReportInput { title: "tight".into(), robot: &tight, seam: Vec::new(), runs: vec![run] }).unwrap();
+    let waist = chart(&html, "chart-joint-3");
+    assert!(waist.contains(r#"class="limit""#), "the violated limit is drawn");
+    assert!(waist.contains(&format!("max {}", (waist_max.to_degrees() * 1000.0).round() / 1000.0)));
+    assert!(html.contains(r#"class="bad""#), "the summary marks the violation");
+}
+
+#[test]
+fn far_limits_are_named_instead_of_squashing_the_data() {
+    let robot = paper_robot();
+    let html = render_html(&paper_report(&robot, three_runs(&robot, 100))).unwrap();
+    // The paper robot's waist may turn ±270°; the motion spans about 60°.
+    let waist = chart(&html, "chart-joint-3");
+    assert!(!waist.contains(r#"class="limit""#));
+    assert!(waist.contains("max 270 deg (above the chart)"));
+    assert!(waist.contains("min -270 deg (below the chart)"));
+}
+
+#[test]
+fn text_is_escaped_and_cannot_close_the_data_script() {
+    let robot = paper_robot();
+    let mut runs = three_runs(&robot, 50);
+    runs[0].controller = "a</script><b>&".to_string();
+    let mut input = paper_report(&robot, runs);
+    input.title = "<i>title</i>".to_string();
+    let html = render_html(&input).unwrap();
+    assert!(!html.contains("<i>title"));
+    assert!(html.contains("&lt;i&gt;title&lt;/i&gt;"));
+    assert_eq!(html.matches("</script>").count(), 2);
+    assert_eq!(embedded_data(&html)["runs"][0]["controller"], "a</script><b>&");
+}
+
+#[test]
+fn inconsistent_input_is_rejected_naming_run_field_and_step() {
+    let robot = paper_robot();
+    let cases: Vec<(Box<dyn Fn(&mut ReportInput)>, &str)> = vec![
+        (Box::new(|input| input.runs[1].q[5][3] = f64::NAN), "report run `projection` q[5]: is not finite"),
+        (Box::new(|input| input.runs[0].qd[7].pop().map(|_| ()).unwrap()), "report run `pinv` qd[7]: has 6 values"),
+        (Box::new(|input| input.runs[2].t_s[9] = input.runs[2].t_s[8]), "report run `qp` t_s[9]: does not increase"),
+        (Box::new(|input| input.runs[0].manipulability.truncate(3)), "report run `pinv` manipulability: has 3 values for 40 steps"),
+        (Box::new(|input| input.runs[0].pos_err[2] = -1.0), "report run `pinv` pos_err[2]: is negative"),
+        (Box::new(|input| input.runs[2].controller = "pinv".into()), "report run `pinv`: appears twice"),
+        (Box::new(|input| input.seam.push([0.0, f64::INFINITY, 0.0])), "report seam point 2: is not finite"),
+        (Box::new(|input| input.runs.clear()), "report: has no runs"),
+    ];
+    for (spoil, message) in cases {
+        let mut input = paper_report(&robot, three_runs(&robot, 40));
+        spoil(&mut input);
+        let error = render_html(&input).unwrap_err().to_string();
+        assert!(error.starts_with(message), "`{error}` should start with `{message}`");
+        assert!(!error.contains('\n'));
+    }
+}
+
+#[test]
+fn writing_is_atomic() {
+    let robot = paper_robot();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("report.html");
+    let mut bad = paper_report(&robot, three_runs(&robot, 30));
+    bad.runs[0].solve_us[0] = f64::NAN;
+    assert!(write_html(&path, &bad).is_err());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing written");
+    let good = paper_report(&robot, three_runs(&robot, 30));
+    write_html(&path, &good).unwrap();
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), render_html(&good).unwrap());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary file left");
+}
+
+#[test]
+fn summary_figures_match_direct_computation() {
+    let robot = paper_robot();
+    let mut run = smooth_run(&robot, "qp", 0, 101);
+    run.manipulability = (0..101).map(|k| 10.0 + ((k as f64 - 37.0) * 0.1).powi(2)).collect();
+    run.solve_us = (1..=101).rev().map(f64::from).collect();
+    run.qd[60][4] = 2.0 * robot.joints[4].limits.velocity;
+    let summary = RunSummary::of(&run, &robot);
+    assert_eq!(summary.min_manipulability_step, 37);
+    assert_eq!(summary.min_manipulability, 10.0);
+    let mean = (0..101).map(|k| 10.0 + ((k as f64 - 37.0) * 0.1).powi(2)).sum::<f64>() / 101.0;
+    assert!((summary.mean_manipulability - mean).abs() < 1e-12);
+    assert_eq!(summary.peak_rate_usage, (4, 2.0));
+    // Nearest rank over 1..=101: the median is the 51st value, p99 the ceil(99.99) = 100th.
+    assert_eq!(summary.solve_us_median, 51.0);
+    assert_eq!(summary.solve_us_p99, 100.0);
+    assert_eq!(summary.solve_us_max, 101.0);
+    assert_eq!(summary.max_pos_err, run.pos_err.iter().copied().fold(0.0, f64::max));
+    assert_eq!(nearest_rank_percentile(&[], 50.0), 0.0);
+    assert_eq!(nearest_rank_percentile(&[3.0], 1.0), 3.0);
+}
