@@ -212,8 +212,7 @@ fn far_limits_are_named_instead_of_squashing_the_data() {
     // The paper robot's waist may turn ±270°; the motion spans about 60°.
     let waist = chart(&html, "chart-joint-3");
     assert!(!waist.contains(r#"class="limit""#));
-    assert!(waist.contains("max 270 deg (above the chart)"));
-    assert!(waist.contains("min -270 deg (below the chart)"));
+    assert!(waist.contains("limits ±270 deg off-chart"));
 }
 
 #[test]

@@ -54,6 +54,7 @@ impl Charts {
             size: WIDE,
             y_scale: ScaleKind::Linear,
             y_from_zero: true,
+            y_min_span: 0.0,
             series: run_series(runs, |run| run.manipulability.clone()),
             limits: Vec::new(),
             notes: Vec::new(),
@@ -77,6 +78,7 @@ impl Charts {
             size: HALF,
             y_scale: if log { ScaleKind::Log } else { ScaleKind::Linear },
             y_from_zero: true,
+            y_min_span: 0.0,
             series: run_series(runs, |run| run.pos_err.clone()),
             limits: Vec::new(),
             notes: Vec::new(),
@@ -168,6 +170,7 @@ fn joint_position_chart(input: &ReportInput<'_>, j: usize, id: &str, title: Stri
         size,
         y_scale: ScaleKind::Linear,
         y_from_zero: false,
+        y_min_span: min_span(input, joint),
         series,
         limits,
         notes,
@@ -193,11 +196,21 @@ fn joint_rate_chart(input: &ReportInput<'_>, j: usize) -> String {
         size: SMALL,
         y_scale: ScaleKind::Linear,
         y_from_zero: true,
+        y_min_span: min_span(input, joint),
         series,
         limits,
         notes,
     }
     .render()
+}
+
+/// The smallest y span of a joint's charts: 2 deg (deg/s) for a revolute joint, 1 % of the
+/// robot's length scale for a prismatic one.
+fn min_span(input: &ReportInput<'_>, joint: &Joint) -> f64 {
+    match joint.kind {
+        JointKind::Revolute => 2.0,
+        JointKind::Prismatic => 0.01 * input.robot.length_scale(),
+    }
 }
 
 /// The limit lines worth drawing for `series`: a limit far from the data (further than the
@@ -208,19 +221,23 @@ fn limits_near_data(series: &[Series<'_>], min: f64, max: f64, unit: &str) -> (V
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
     let reach = (hi - lo).max(0.1 * (max - min));
     let mut limits = Vec::new();
-    let mut notes = Vec::new();
+    let mut off_chart = Vec::new();
     for (value, name, forbidden, distance) in
-        [(max, "max", Forbidden::Above, max - hi), (min, "min", Forbidden::Below, lo - min)]
+        [(min, "min", Forbidden::Below, lo - min), (max, "max", Forbidden::Above, max - hi)]
     {
-        let text = format!("{name} {}", round_label(value));
         if distance <= reach {
-            limits.push(LimitLine { value, label: text, forbidden });
+            limits.push(LimitLine { value, label: format!("{name} {}", round_label(value)), forbidden });
         } else {
-            let side = if forbidden == Forbidden::Above { "above" } else { "below" };
-            notes.push(format!("{text} {unit} ({side} the chart)"));
+            off_chart.push((name, value));
         }
     }
-    (limits, notes)
+    let note = match off_chart.as_slice() {
+        [] => None,
+        [(name, value)] => Some(format!("{name} {} {unit} off-chart", round_label(*value))),
+        _ if min == -max => Some(format!("limits ±{} {unit} off-chart", round_label(max))),
+        _ => Some(format!("limits {} … {} {unit} off-chart", round_label(min), round_label(max))),
+    };
+    (limits, note.into_iter().collect())
 }
 
 /// A limit value shown with at most 3 decimals and no trailing zeros.

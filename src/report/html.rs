@@ -191,6 +191,7 @@ fn viewer_section(input: &ReportInput<'_>) -> String {
 <div class="viewer">
 <canvas id="viewer-canvas" aria-label="3-D view of the robot, the positioner table and the seam"></canvas>
 <div id="viewer-readout" class="readout"></div>
+<div class="view-legend"><span><i id="arm-swatch" class="bar"></i>arm</span><span><i class="bar" style="background:#7a8591"></i>positioner</span><span><i class="bar" style="background:#4a545e"></i>joint axes</span><span><i class="line" style="background:#2b2b2b"></i>seam</span><span><i id="trace-swatch" class="line" style="background:#999"></i>torch trace</span><span><i class="dot"></i>tool point</span></div>
 </div>
 <div class="controls">
 <button id="play-button" type="button">▶ Play</button>
@@ -201,7 +202,7 @@ fn viewer_section(input: &ReportInput<'_>) -> String {
 <label><input id="frames-toggle" type="checkbox"> DH frames</label>
 </div>
 <p class="hint">Drag to orbit, shift-drag to pan, wheel to zoom, double-click to reset. Click a chart to jump to that time.
-World frame: {world}. The seam and the torch's trace are drawn on the table and move with it; the workpiece is drawn as the box under the seam.</p>
+World frame: {world}. The seam (dark, with drop lines to the table surface) and the torch's trace (the controller's colour) are drawn in the table frame and move with it. The table is drawn translucent so that links below it stay visible.</p>
 </section>
 "#
     )

@@ -21,6 +21,10 @@ const HEADER_ROW: f64 = 18.0;
 /// Pixels per tick the axes aim for.
 const X_TICK_SPACING: f64 = 80.0;
 const Y_TICK_SPACING: f64 = 38.0;
+/// A tight log axis reaches this factor beyond the data on either side.
+const LOG_MARGIN: f64 = 1.15;
+/// Height of the notes line between the header and the plot.
+const NOTE_ROW: f64 = 13.0;
 
 /// How values map to an axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,11 +87,14 @@ pub struct LineChart<'a> {
     pub y_scale: ScaleKind,
     /// Whether the y range must include 0 (linear scale only).
     pub y_from_zero: bool,
+    /// The smallest y span shown (linear scale), so that numerical noise on a constant
+    /// does not fill the chart.
+    pub y_min_span: f64,
     /// The lines.
     pub series: Vec<Series<'a>>,
     /// Limit lines; each one's value is included in the y range.
     pub limits: Vec<LimitLine>,
-    /// Short notes drawn in the plot's top-left corner (e.g. limits outside the range).
+    /// Short notes drawn right-aligned just above the plot (e.g. limits outside the range).
     pub notes: Vec<String>,
 }
 
@@ -154,54 +161,66 @@ struct Axis {
 }
 
 impl Axis {
-    /// An axis over data in `[lo, hi]` with about `target` labelled ticks.
-    fn new(kind: ScaleKind, lo: f64, hi: f64, target: usize) -> Self {
+    /// An axis over data in `[lo, hi]` with about `target` labelled ticks. A `tight` axis
+    /// ends at the data (nearly, for a log scale); otherwise it ends at ticks.
+    fn new(kind: ScaleKind, lo: f64, hi: f64, target: usize, tight: bool) -> Self {
         match kind {
-            ScaleKind::Linear => Self::linear(lo, hi, target),
-            ScaleKind::Log => Self::log(lo, hi),
+            ScaleKind::Linear => Self::linear(lo, hi, target, tight),
+            ScaleKind::Log => Self::log(lo, hi, tight),
         }
     }
 
-    fn linear(lo: f64, hi: f64, target: usize) -> Self {
+    fn linear(lo: f64, hi: f64, target: usize, tight: bool) -> Self {
         let (lo, hi) = widen_if_flat(lo, hi);
         let step = nice_step((hi - lo) / target.max(2) as f64);
-        let lo = (lo / step).floor() * step;
-        let hi = (hi / step).ceil() * step;
-        let largest = lo.abs().max(hi.abs());
+        let (first, last) = if tight {
+            ((lo / step - 1e-9).ceil(), (hi / step + 1e-9).floor())
+        } else {
+            ((lo / step + 1e-9).floor(), (hi / step - 1e-9).ceil())
+        };
+        let (lo, hi) = if tight { (lo, hi) } else { (first * step, last * step) };
+        let largest = (first * step).abs().max((last * step).abs()).max(lo.abs()).max(hi.abs());
         let exponent = if !(1e-2..1e5).contains(&largest) { 3 * (largest.log10() / 3.0).floor() as i32 } else { 0 };
         let divisor = 10f64.powi(exponent);
         let decimals = step_decimals(step / divisor);
-        let count = ((hi - lo) / step).round() as usize;
-        let ticks = (0..=count)
+        let ticks = (first as i64..=last as i64)
             .map(|i| {
-                let value = lo + i as f64 * step;
+                let value = i as f64 * step;
                 (value, Some(format_fixed(value / divisor, decimals)))
             })
             .collect();
         Self { kind: ScaleKind::Linear, lo, hi, ticks, exponent, pixel_lo: 0.0, pixel_hi: 1.0 }
     }
 
-    fn log(lo: f64, hi: f64) -> Self {
+    fn log(lo: f64, hi: f64, tight: bool) -> Self {
         let hi = if hi > 0.0 { hi } else { 1.0 };
         let lo = if lo > 0.0 && lo < hi { lo } else { hi / 10.0 };
+        let (lo, hi) = if tight {
+            (lo / LOG_MARGIN, hi * LOG_MARGIN)
+        } else {
+            (10f64.powi(lo.log10().floor() as i32), 10f64.powi((hi.log10().ceil() as i32).max(lo.log10().floor() as i32 + 1)))
+        };
         let first = lo.log10().floor() as i32;
-        let last = (hi.log10().ceil() as i32).max(first + 1);
-        let decades = last - first;
-        let label_every = (decades / 7 + 1) as usize;
+        let last = hi.log10().ceil() as i32;
+        let inside = |v: f64| v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9);
+        let decades = (first..=last).filter(|&k| inside(10f64.powi(k))).count() as i32;
+        let label_every = decades / 7 + 1;
         let mut ticks = Vec::new();
-        for (i, k) in (first..=last).enumerate() {
+        for k in first..=last {
             let decade = 10f64.powi(k);
-            ticks.push((decade, (i % label_every == 0).then(|| power_of_ten_label(k))));
-            if k == last {
-                break;
-            }
-            for m in 2..10 {
-                let labelled = decades <= 1 && (m == 2 || m == 5) && (-2..=4).contains(&k);
+            for m in 1..10 {
                 let value = m as f64 * decade;
-                ticks.push((value, labelled.then(|| format_fixed(value, (-k).max(0) as usize))));
+                if !inside(value) {
+                    continue;
+                }
+                let label = if m == 1 {
+                    (k.rem_euclid(label_every) == 0).then(|| power_of_ten_label(k))
+                } else {
+                    (decades <= 2 && (m == 2 || m == 5) && (-2..=4).contains(&k)).then(|| format_fixed(value, (-k).max(0) as usize))
+                };
+                ticks.push((value, label));
             }
         }
-        let (lo, hi) = (10f64.powi(first), 10f64.powi(last));
         Self { kind: ScaleKind::Log, lo, hi, ticks, exponent: 0, pixel_lo: 0.0, pixel_hi: 1.0 }
     }
 
@@ -356,7 +375,16 @@ fn axes(svg: &mut String, frame: Frame, x: &Axis, y: &Axis, x_title: &str, y_tit
         let tick = if label.is_some() { 5.0 } else { 3.0 };
         let _ = write!(svg, r##"<line x1="{px:.1}" y1="{:.1}" x2="{px:.1}" y2="{:.1}" stroke="#555"/>"##, frame.bottom, frame.bottom + tick);
         if let Some(label) = label {
-            let _ = write!(svg, r#"<text x="{px:.1}" y="{:.1}" font-size="{LABEL_FONT}" text-anchor="middle">{}</text>"#, frame.bottom + 17.0, escape(label));
+            // A label at the plot's edge would stick out of the chart: align it inwards.
+            let half = 0.5 * text_width(label, LABEL_FONT);
+            let (x, anchor) = if px + half > size.0 - 2.0 {
+                (size.0 - 2.0, "end")
+            } else if px - half < 2.0 {
+                (2.0, "start")
+            } else {
+                (px, "middle")
+            };
+            let _ = write!(svg, r#"<text x="{x:.1}" y="{:.1}" font-size="{LABEL_FONT}" text-anchor="{anchor}">{}</text>"#, frame.bottom + 17.0, escape(label));
         }
     }
     let _ = write!(
@@ -383,12 +411,12 @@ fn axes(svg: &mut String, frame: Frame, x: &Axis, y: &Axis, x_title: &str, y_tit
     svg.push_str("</g>");
 }
 
-/// The plot rectangle for a chart of `size` with `header_rows` header rows and y labels of
-/// up to `label_chars` characters.
-fn plot_frame(size: (f64, f64), header_rows: usize, label_chars: usize) -> Frame {
+/// The plot rectangle for a chart of `size` with `header_rows` header rows, a notes line of
+/// `notes_height` and y labels of up to `label_chars` characters.
+fn plot_frame(size: (f64, f64), header_rows: usize, notes_height: f64, label_chars: usize) -> Frame {
     Frame {
         left: 24.0 + 8.0 + label_chars as f64 * LABEL_FONT * CHAR_WIDTH + 4.0,
-        top: header_rows as f64 * HEADER_ROW + 10.0,
+        top: header_rows as f64 * HEADER_ROW + 10.0 + notes_height,
         right: size.0 - 14.0,
         bottom: size.1 - 40.0,
     }
@@ -445,16 +473,23 @@ impl LineChart<'_> {
             ScaleKind::Log => y_values.filter(|&v| v > 0.0).collect(),
         };
         let (mut y_lo, mut y_hi) = min_max(y_values.into_iter()).unwrap_or((0.0, 1.0));
-        if self.y_from_zero && self.y_scale == ScaleKind::Linear {
-            (y_lo, y_hi) = (y_lo.min(0.0), y_hi.max(0.0));
+        if self.y_scale == ScaleKind::Linear {
+            if y_hi - y_lo < self.y_min_span {
+                let middle = 0.5 * (y_lo + y_hi);
+                (y_lo, y_hi) = (middle - 0.5 * self.y_min_span, middle + 0.5 * self.y_min_span);
+            }
+            if self.y_from_zero {
+                (y_lo, y_hi) = (y_lo.min(0.0), y_hi.max(0.0));
+            }
         }
-        let frame0 = plot_frame(self.size, rows, 1);
+        let notes_height = if self.notes.is_empty() { 0.0 } else { NOTE_ROW };
+        let frame0 = plot_frame(self.size, rows, notes_height, 1);
         let y_target = ((frame0.bottom - frame0.top) / Y_TICK_SPACING).round() as usize;
-        let y_axis = Axis::new(self.y_scale, y_lo, y_hi, y_target);
-        let frame = plot_frame(self.size, rows, y_axis.widest_label());
+        let y_axis = Axis::new(self.y_scale, y_lo, y_hi, y_target, false);
+        let frame = plot_frame(self.size, rows, notes_height, y_axis.widest_label());
         let y_axis = y_axis.placed(frame.bottom, frame.top);
         let x_target = ((frame.right - frame.left) / X_TICK_SPACING).round() as usize;
-        let x_axis = Axis::new(ScaleKind::Linear, x_range.0, x_range.1, x_target).placed(frame.left, frame.right);
+        let x_axis = Axis::new(ScaleKind::Linear, x_range.0, x_range.1, x_target, true).placed(frame.left, frame.right);
 
         let data = format!(
             r#" data-plot-left="{:.1}" data-plot-right="{:.1}" data-x-min="{}" data-x-max="{}""#,
@@ -511,13 +546,13 @@ impl LineChart<'_> {
             );
         }
         svg.push_str("</g>");
-        for (i, note) in self.notes.iter().enumerate() {
+        if !self.notes.is_empty() {
             let _ = write!(
                 svg,
-                r##"<text class="note" x="{:.1}" y="{:.1}" font-size="10" fill="#666">{}</text>"##,
-                frame.left + 6.0,
-                frame.top + 13.0 + 12.0 * i as f64,
-                escape(note)
+                r##"<text class="note" x="{:.1}" y="{:.1}" font-size="10" fill="#666" text-anchor="end">{}</text>"##,
+                frame.right,
+                frame.top - 4.0,
+                escape(&self.notes.join("; "))
             );
         }
         let _ = write!(
@@ -563,14 +598,14 @@ impl Histogram<'_> {
             .collect();
         let peak = counts.iter().flatten().copied().max().unwrap_or(1).max(1);
 
-        let frame0 = plot_frame(self.size, rows, 1);
+        let frame0 = plot_frame(self.size, rows, 0.0, 1);
         let y_target = ((frame0.bottom - frame0.top) / Y_TICK_SPACING).round() as usize;
-        let y_axis = Axis::new(ScaleKind::Linear, 0.0, peak as f64, y_target);
-        let frame = plot_frame(self.size, rows, y_axis.widest_label());
+        let y_axis = Axis::new(ScaleKind::Linear, 0.0, peak as f64, y_target, false);
+        let frame = plot_frame(self.size, rows, 0.0, y_axis.widest_label());
         let y_axis = y_axis.placed(frame.bottom, frame.top);
         let x_kind = if self.log_x { ScaleKind::Log } else { ScaleKind::Linear };
         let x_target = ((frame.right - frame.left) / X_TICK_SPACING).round() as usize;
-        let x_axis = Axis::new(x_kind, lo, hi, x_target).placed(frame.left, frame.right);
+        let x_axis = Axis::new(x_kind, lo, hi, x_target, true).placed(frame.left, frame.right);
 
         let mut svg = String::new();
         open_svg(&mut svg, &self.id, "histogram", self.size, "");
@@ -631,7 +666,7 @@ mod tests {
 
     #[test]
     fn linear_ticks_cover_the_data_at_round_values() {
-        let axis = Axis::linear(-0.3, 16.7, 5);
+        let axis = Axis::linear(-0.3, 16.7, 5, false);
         assert!(axis.lo <= -0.3 && axis.hi >= 16.7);
         let labels: Vec<&str> = axis.ticks.iter().filter_map(|(_, l)| l.as_deref()).collect();
         assert_eq!(labels, ["-5", "0", "5", "10", "15", "20"]);
@@ -639,15 +674,31 @@ mod tests {
 
     #[test]
     fn large_values_move_their_power_of_ten_into_the_title() {
-        let axis = Axis::linear(0.0, 3.2e9, 4);
+        let axis = Axis::linear(0.0, 3.2e9, 4, false);
         assert_eq!(axis.exponent, 9);
         assert_eq!(axis.title("w (mm³)"), "w (mm³) ×10⁹");
         assert!(axis.ticks.iter().all(|(_, l)| l.as_ref().is_some_and(|l| l.len() <= 3)));
     }
 
     #[test]
+    fn a_tight_axis_ends_at_the_data_with_ticks_inside() {
+        let axis = Axis::linear(0.0, 15.96, 5, true);
+        assert_eq!((axis.lo, axis.hi), (0.0, 15.96));
+        let labels: Vec<&str> = axis.ticks.iter().filter_map(|(_, l)| l.as_deref()).collect();
+        assert_eq!(labels, ["0", "5", "10", "15"]);
+        let log = Axis::log(3.2, 1300.0, true);
+        assert!(log.lo < 3.2 && log.lo > 2.7 && log.hi > 1300.0 && log.hi < 1500.0);
+        let labels: Vec<&str> = log.ticks.iter().filter_map(|(_, l)| l.as_deref()).collect();
+        assert_eq!(labels, ["10", "100", "1000"]);
+        let narrow = Axis::log(3.6, 127.0, true);
+        let labels: Vec<&str> = narrow.ticks.iter().filter_map(|(_, l)| l.as_deref()).collect();
+        assert_eq!(labels, ["5", "10", "20", "50", "100"]);
+        assert!(log.ticks.iter().all(|(v, _)| *v >= log.lo && *v <= log.hi));
+    }
+
+    #[test]
     fn log_ticks_are_decades() {
-        let axis = Axis::log(3e-6, 4e-3);
+        let axis = Axis::log(3e-6, 4e-3, false);
         let labels: Vec<&str> = axis.ticks.iter().filter_map(|(_, l)| l.as_deref()).collect();
         assert_eq!(labels, ["10⁻⁶", "10⁻⁵", "10⁻⁴", "10⁻³", "0.01"]);
     }

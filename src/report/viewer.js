@@ -2,7 +2,7 @@
 //
 // Reads the JSON in #rp-data (frame poses per step in the world frame, computed by the
 // planner's own forward kinematics, so no kinematics is repeated here), draws the links from
-// the DH frames, the table disc, the workpiece box, the seam and the torch's trace, and
+// the DH frames, the table disc, the seam and the torch's trace, and
 // animates them along the selected controller's run. Also moves a time cursor over every
 // line chart. Exposes window.rpViewer for tests.
 (function () {
@@ -18,6 +18,8 @@
   const framesToggle = document.getElementById('frames-toggle');
   const timeReadout = document.getElementById('time-readout');
   const readout = document.getElementById('viewer-readout');
+  const armSwatch = document.getElementById('arm-swatch');
+  const traceSwatch = document.getElementById('trace-swatch');
 
   const dof = data.robot.joints.length;
   const scale = data.length_scale;
@@ -47,21 +49,6 @@
 
   // ---- the static parts of the scene -------------------------------------------------------
   const seam = data.seam;
-  const margin = 0.04 * scale;
-  const workpiece = (function () {
-    if (seam.length === 0) return null;
-    const lo = [Infinity, Infinity, Infinity];
-    const hi = [-Infinity, -Infinity, -Infinity];
-    for (const p of seam) for (let k = 0; k < 3; k++) { lo[k] = Math.min(lo[k], p[k]); hi[k] = Math.max(hi[k], p[k]); }
-    if (lo[2] <= 1e-9 * scale) return null; // the seam lies on the table: no box under it
-    return { lo: [lo[0] - margin, lo[1] - margin, 0], hi: [hi[0] + margin, hi[1] + margin, lo[2]] };
-  })();
-  const boxCorners = workpiece && [0, 1, 2, 3, 4, 5, 6, 7].map((c) => [
-    c & 1 ? workpiece.hi[0] : workpiece.lo[0],
-    c & 2 ? workpiece.hi[1] : workpiece.lo[1],
-    c & 4 ? workpiece.hi[2] : workpiece.lo[2],
-  ]);
-  const boxFaces = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]];
   const DISC_SEGMENTS = 64;
   const discPoints = [];
   for (let k = 0; k < DISC_SEGMENTS; k++) {
@@ -85,16 +72,19 @@
     return { lo: lo, hi: hi };
   })();
   const groundZ = bounds.lo[2] - 0.03 * scale;
-  const sceneCenter = mul(add(bounds.lo, bounds.hi), 0.5);
   const sceneRadius = Math.max(0.5 * norm(sub(bounds.hi, bounds.lo)), 1e-9);
+  // Aim a little below the middle: the ground grid below the cell needs less room than the
+  // arm above it.
+  const sceneCenter = sub(mul(add(bounds.lo, bounds.hi), 0.5), [0, 0, 0.12 * sceneRadius]);
 
   // ---- camera ------------------------------------------------------------------------------
-  const DEFAULT_VIEW = { azimuth: -1.05, elevation: 0.42, zoom: 1.0 };
+  const VIEW_DISTANCE = 2.1; // camera distance in scene radii at zoom 1
+  const DEFAULT_VIEW = { azimuth: -2.2, elevation: 0.35, zoom: 1.12 };
   const camera = { azimuth: DEFAULT_VIEW.azimuth, elevation: DEFAULT_VIEW.elevation, zoom: DEFAULT_VIEW.zoom, target: sceneCenter.slice() };
   let view = null;
 
   function setupView(width, height) {
-    const distance = (2.7 * sceneRadius) / camera.zoom;
+    const distance = (VIEW_DISTANCE * sceneRadius) / camera.zoom;
     const ce = Math.cos(camera.elevation);
     const dir = [ce * Math.cos(camera.azimuth), ce * Math.sin(camera.azimuth), Math.sin(camera.elevation)];
     const eye = add(camera.target, mul(dir, distance));
@@ -182,11 +172,11 @@
     }
   }
 
-  const LINK_WIDTH = 0.022 * scale;
-  const JOINT_WIDTH = 0.04 * scale;
-  const JOINT_LENGTH = 0.06 * scale;
+  const LINK_WIDTH = 0.017 * scale;
+  const JOINT_WIDTH = 0.027 * scale;
+  const JOINT_LENGTH = 0.05 * scale;
   const POSITIONER_COLOR = '#7a8591';
-  const JOINT_COLOR = '#39424b';
+  const JOINT_COLOR = '#4a545e';
 
   /** The robot's links, joints and supports at `step` of `run`. */
   function mechanism(run, step, color) {
@@ -214,11 +204,11 @@
       // The joint: a short cylinder on its axis, reaching toward the link's offset.
       const reach = Math.abs(along) > JOINT_LENGTH / 2 ? Math.sign(along) : 0;
       const start = reach === 0 ? add(prev.o, mul(prev.z, -JOINT_LENGTH / 2)) : prev.o;
-      const end = add(start, mul(prev.z, JOINT_LENGTH));
+      const end = add(start, mul(prev.z, (reach === 0 ? 1 : reach) * JOINT_LENGTH));
       segment(items, start, end, JOINT_COLOR, JOINT_WIDTH);
     }
     // The torch tip.
-    segment(items, frames[dof].o, add(frames[dof].o, mul(frames[dof].z, 1e-3 * scale)), '#ff5a1f', 1.2 * JOINT_WIDTH);
+    segment(items, frames[dof].o, add(frames[dof].o, mul(frames[dof].z, 1e-3 * scale)), '#ff5a1f', 0.45 * JOINT_WIDTH);
     if (framesToggle.checked) {
       for (const f of frames) {
         segment(items, f.o, add(f.o, mul(f.x, 0.07 * scale)), '#d62728', 0.15 * LINK_WIDTH);
@@ -255,23 +245,21 @@
     return [above, below];
   }
 
-  /** Table disc, workpiece, seam and trace: everything on the table, in painting order. */
+  /** Table disc, seam and trace: everything on the table, in painting order. */
   function tableTop(run, step, table, color) {
     const layers = [];
-    polygon(layers, discPoints.map((p) => fromTable(table, p)), '#b4bec8', '#6b7681', 0.72);
+    polygon(layers, discPoints.map((p) => fromTable(table, p)), '#aab6c2', '#6b7681', 0.5);
     // A mark on the rim shows the table's rotation.
-    segment(layers, fromTable(table, [0.55 * data.table_radius, 0, 0]), fromTable(table, [0.95 * data.table_radius, 0, 0]), '#59636e', 0.25 * LINK_WIDTH);
-    if (boxCorners) {
-      const corners = boxCorners.map((p) => fromTable(table, p));
-      const faces = boxFaces.map((f) => f.map((k) => corners[k]))
-        .filter((pts) => dot(cross(sub(pts[1], pts[0]), sub(pts[2], pts[0])), sub(view.eye, pts[0])) > 0);
-      faces.forEach((pts) => polygon(layers, pts, '#d9c9a3', '#9a8a66', 0.55));
+    segment(layers, fromTable(table, [0.55 * data.table_radius, 0, 0]), fromTable(table, [0.95 * data.table_radius, 0, 0]), '#7d8790', 0.18 * LINK_WIDTH);
+    // Drop lines from the seam's corners to the table surface show how high it runs.
+    for (const p of seam) {
+      if (Math.abs(p[2]) > 1e-6 * scale) segment(layers, fromTable(table, [p[0], p[1], 0]), fromTable(table, p), '#8a939c', 0.08 * LINK_WIDTH);
     }
-    for (let k = 1; k < seam.length; k++) segment(layers, fromTable(table, seam[k - 1]), fromTable(table, seam[k]), '#222', 0.14 * LINK_WIDTH);
+    for (let k = 1; k < seam.length; k++) segment(layers, fromTable(table, seam[k - 1]), fromTable(table, seam[k]), '#2b2b2b', 0.22 * LINK_WIDTH);
     const trace = run.tool_table;
     for (let k = 1; k < trace.length; k++) {
       const done = k <= step;
-      segment(layers, fromTable(table, trace[k - 1]), fromTable(table, trace[k]), color, (done ? 0.2 : 0.12) * LINK_WIDTH, done ? 1 : 0.3);
+      segment(layers, fromTable(table, trace[k - 1]), fromTable(table, trace[k]), color, (done ? 0.3 : 0.12) * LINK_WIDTH, done ? 1 : 0.35);
     }
     return layers;
   }
@@ -323,6 +311,8 @@
     const s = state.step;
     const t = run.t_s[s];
     timeReadout.textContent = 't = ' + t.toFixed(2) + ' s';
+    armSwatch.style.background = run.color;
+    traceSwatch.style.background = run.color;
     const rows = data.robot.joints.map((joint, j) => {
       const value = run.q[s][j];
       const shown = joint.prismatic ? fmt(value, 4) + ' ' + unit : (value * 180 / Math.PI).toFixed(1) + '°';
@@ -442,7 +432,7 @@
     drag.x = event.clientX;
     drag.y = event.clientY;
     if (drag.pan) {
-      const perPixel = (2.7 * sceneRadius) / camera.zoom / view.focal;
+      const perPixel = (VIEW_DISTANCE * sceneRadius) / camera.zoom / view.focal;
       camera.target = add(camera.target, add(mul(view.right, -dx * perPixel), mul(view.up, dy * perPixel)));
     } else {
       camera.azimuth -= dx * 0.008;
@@ -473,6 +463,11 @@
     },
     setStep: setStep,
     setRun: setRun,
+    /** Sets the orbit angles (rad) and zoom factor, and redraws. */
+    setCamera: function (azimuth, elevation, zoom) {
+      Object.assign(camera, { azimuth: azimuth, elevation: elevation, zoom: zoom });
+      render();
+    },
     render: render,
   };
   setStep(0);
