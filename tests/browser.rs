@@ -11,6 +11,7 @@
 mod browser_support;
 mod report_support;
 
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -35,8 +36,12 @@ fn chromium_or_skip() -> Option<PathBuf> {
     if found.is_none() {
         let required = std::env::var("RP_REQUIRE_BROWSER").is_ok_and(|v| v == "1");
         assert!(!required, "RP_REQUIRE_BROWSER=1 but no chromium found (set RP_CHROMIUM or install Debian's chromium)");
-        println!("SKIPPED: browser test: no `chromium` on PATH; install Debian's chromium package (.ci/run does) to run it");
-        eprintln!("SKIPPED: browser test: no `chromium` on PATH; install Debian's chromium package (.ci/run does) to run it");
+        // Straight to stderr: the test harness captures print!/eprint! of passing tests, and a
+        // skip must be seen.
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: browser test: no `chromium` on PATH; install Debian's chromium package (.ci/run does) to run it"
+        );
     }
     found
 }

@@ -20,9 +20,12 @@ const TITLE_FONT: f64 = 13.0;
 const HEADER_ROW: f64 = 18.0;
 /// Pixels per tick the axes aim for.
 const X_TICK_SPACING: f64 = 80.0;
-const Y_TICK_SPACING: f64 = 38.0;
+const Y_TICK_SPACING: f64 = 30.0;
 /// A tight log axis reaches this factor beyond the data on either side.
 const LOG_MARGIN: f64 = 1.15;
+/// Fraction of the y range left beyond the data (and limit lines) on a linear y axis, so
+/// that lines at the extremes and the shaded side of a limit stay visible.
+const Y_PADDING: f64 = 0.05;
 /// Height of the notes line between the header and the plot.
 const NOTE_ROW: f64 = 13.0;
 
@@ -172,7 +175,7 @@ impl Axis {
 
     fn linear(lo: f64, hi: f64, target: usize, tight: bool) -> Self {
         let (lo, hi) = widen_if_flat(lo, hi);
-        let step = nice_step((hi - lo) / target.max(2) as f64);
+        let step = nice_step(hi - lo, target.max(2));
         let (first, last) = if tight {
             ((lo / step - 1e-9).ceil(), (hi / step + 1e-9).floor())
         } else {
@@ -263,12 +266,13 @@ fn widen_if_flat(lo: f64, hi: f64) -> (f64, f64) {
     (lo - half, hi + half)
 }
 
-/// The smallest of 1, 2, 2.5, 5 × 10^k at least `rough`.
-fn nice_step(rough: f64) -> f64 {
+/// The tick step of 1, 2 or 5 × 10^k that divides `span` into the number of intervals
+/// nearest to `target`.
+fn nice_step(span: f64, target: usize) -> f64 {
+    let rough = span / target.max(1) as f64;
     let power = 10f64.powf(rough.log10().floor());
-    let fraction = rough / power;
-    let nice = [1.0, 2.0, 2.5, 5.0, 10.0].into_iter().find(|&n| fraction <= n * (1.0 + 1e-9)).unwrap_or(10.0);
-    nice * power
+    let miss = |step: f64| (span / step - target as f64).abs();
+    [1.0, 2.0, 5.0, 10.0].into_iter().map(|n| n * power).min_by(|a, b| miss(*a).total_cmp(&miss(*b))).unwrap_or(power)
 }
 
 /// Decimal places that show every multiple of `step` exactly.
@@ -473,6 +477,7 @@ impl LineChart<'_> {
             ScaleKind::Log => y_values.filter(|&v| v > 0.0).collect(),
         };
         let (mut y_lo, mut y_hi) = min_max(y_values.into_iter()).unwrap_or((0.0, 1.0));
+
         if self.y_scale == ScaleKind::Linear {
             if y_hi - y_lo < self.y_min_span {
                 let middle = 0.5 * (y_lo + y_hi);
@@ -481,11 +486,15 @@ impl LineChart<'_> {
             if self.y_from_zero {
                 (y_lo, y_hi) = (y_lo.min(0.0), y_hi.max(0.0));
             }
+            // A chart that starts at zero starts exactly there.
+            let pad = Y_PADDING * (y_hi - y_lo);
+            let at_zero = |v: f64| self.y_from_zero && v == 0.0;
+            (y_lo, y_hi) = (if at_zero(y_lo) { y_lo } else { y_lo - pad }, if at_zero(y_hi) { y_hi } else { y_hi + pad });
         }
         let notes_height = if self.notes.is_empty() { 0.0 } else { NOTE_ROW };
         let frame0 = plot_frame(self.size, rows, notes_height, 1);
         let y_target = ((frame0.bottom - frame0.top) / Y_TICK_SPACING).round() as usize;
-        let y_axis = Axis::new(self.y_scale, y_lo, y_hi, y_target, false);
+        let y_axis = Axis::new(self.y_scale, y_lo, y_hi, y_target, self.y_scale == ScaleKind::Linear);
         let frame = plot_frame(self.size, rows, notes_height, y_axis.widest_label());
         let y_axis = y_axis.placed(frame.bottom, frame.top);
         let x_target = ((frame.right - frame.left) / X_TICK_SPACING).round() as usize;
@@ -517,9 +526,12 @@ impl LineChart<'_> {
         axes(&mut svg, frame, &x_axis, &y_axis, &self.x_title, &self.y_title, self.size);
         for limit in &self.limits {
             let py = y_axis.map(limit.value);
+            // On the shaded side when it has room for the text, else just inside.
             let label_y = match limit.forbidden {
-                Forbidden::Above => py - 4.0,
-                Forbidden::Below => py + 12.0,
+                Forbidden::Above if py - frame.top >= 13.0 => py - 4.0,
+                Forbidden::Above => py + 12.0,
+                Forbidden::Below if frame.bottom - py >= 13.0 => py + 12.0,
+                Forbidden::Below => py - 4.0,
             };
             let _ = write!(
                 svg,
@@ -655,13 +667,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn nice_steps_are_one_two_two_and_a_half_or_five_times_a_power_of_ten() {
-        assert_eq!(nice_step(0.7), 1.0);
-        assert_eq!(nice_step(1.3), 2.0);
-        assert_eq!(nice_step(2.2), 2.5);
-        assert_eq!(nice_step(3.0), 5.0);
-        assert_eq!(nice_step(7.0), 10.0);
-        assert!((nice_step(0.013) - 0.02).abs() < 1e-15);
+    fn nice_steps_are_one_two_or_five_times_a_power_of_ten_giving_about_the_target_count() {
+        // 2.2 in 7: 0.5 gives 4.4 intervals, 0.2 gives 11.
+        assert_eq!(nice_step(2.2, 7), 0.5);
+        assert_eq!(nice_step(22.0, 4), 5.0);
+        assert_eq!(nice_step(800.0, 7), 100.0);
+        assert_eq!(nice_step(80.0, 1), 100.0);
+        assert!((nice_step(0.13, 10) - 0.01).abs() < 1e-15);
     }
 
     #[test]
