@@ -225,3 +225,25 @@ fn a_page_with_a_script_error_is_caught() {
     assert!(errors.iter().any(|e| e.contains("boom")), "{errors:?}");
     assert!(errors.iter().any(|e| e.contains("undefinedFunction")), "{errors:?}");
 }
+
+#[test]
+fn a_report_of_one_step_and_a_frozen_run_opens_without_errors() {
+    let Some(chromium) = chromium_or_skip() else { return };
+    let robot = paper_robot();
+    let mut single = report_support::smooth_run(&robot, "single", 0, 1);
+    single.pos_err = vec![0.0];
+    let mut frozen = report_support::smooth_run(&robot, "frozen", 1, 20);
+    frozen.q = vec![frozen.q[0].clone(); 20];
+    frozen.manipulability = vec![0.0; 20];
+    let page = artifacts().join("degenerate.html");
+    let mut input = paper_report(&robot, vec![single, frozen]);
+    input.seam.clear();
+    write_html(&page, &input).unwrap();
+    let mut browser = Browser::launch(&chromium, WIDTH, HEIGHT).unwrap();
+    browser.open(&format!("file://{}", page.display())).unwrap();
+    wait_until(&mut browser, "typeof window.rpViewer === 'object' && window.rpViewer.state().frames > 0");
+    browser.evaluate("document.getElementById('play-button').click(); rpViewer.setRun(1); rpViewer.setStep(19)").unwrap();
+    assert_eq!(browser.evaluate("rpViewer.state().step").unwrap(), 19);
+    let errors = browser.errors();
+    assert!(errors.is_empty(), "console errors:\n{}", errors.join("\n"));
+}

@@ -185,7 +185,7 @@ fn limits_near_the_data_are_drawn_and_violations_counted() {
     for (k, q) in run.q.iter_mut().enumerate() {
         q[2] = waist_max - 0.2 + 0.4 * (k as f64 / 249.0);
     }
-    let expected_steps = run.q.iter().filter(|q| tight.position_limit_violations(q).len() > 0).count();
+    let expected_steps = run.q.iter().filter(|q| !tight.position_limit_violations(q).is_empty()).count();
     assert!(expected_steps > 0);
     let summary = RunSummary::of(&run, &tight);
     assert_eq!(summary.position_violation_steps, expected_steps);
@@ -232,7 +232,8 @@ fn text_is_escaped_and_cannot_close_the_data_script() {
 #[test]
 fn inconsistent_input_is_rejected_naming_run_field_and_step() {
     let robot = paper_robot();
-    let cases: Vec<(Box<dyn Fn(&mut ReportInput)>, &str)> = vec![
+    type Spoil = Box<dyn Fn(&mut ReportInput)>;
+    let cases: Vec<(Spoil, &str)> = vec![
         (Box::new(|input| input.runs[1].q[5][3] = f64::NAN), "report run `projection` q[5]: is not finite"),
         (Box::new(|input| input.runs[0].qd[7].pop().map(|_| ()).unwrap()), "report run `pinv` qd[7]: has 6 values"),
         (Box::new(|input| input.runs[2].t_s[9] = input.runs[2].t_s[8]), "report run `qp` t_s[9]: does not increase"),
@@ -286,4 +287,56 @@ fn summary_figures_match_direct_computation() {
     assert_eq!(summary.max_pos_err, run.pos_err.iter().copied().fold(0.0, f64::max));
     assert_eq!(nearest_rank_percentile(&[], 50.0), 0.0);
     assert_eq!(nearest_rank_percentile(&[3.0], 1.0), 3.0);
+}
+
+#[test]
+fn a_chain_without_positioner_is_seen_from_its_own_base() {
+    let mut robot = paper_robot();
+    for joint in &mut robot.joints {
+        joint.positioner = false;
+    }
+    let runs = vec![smooth_run(&robot, "pinv", 0, 60)];
+    let html = render_html(&ReportInput { title: "arm only".into(), robot: &robot, seam: Vec::new(), runs: runs.clone() }).unwrap();
+    let data = embedded_data(&html);
+    assert_eq!(data["world_frame"], 0);
+    assert!(!html.contains(r#"id="chart-tilt""#));
+    let tolerance = 0.5 * frame_length_quantum(&robot) + 1e-12;
+    for (q, frames) in runs[0].q.iter().zip(data["runs"][0]["frames"].as_array().unwrap()) {
+        let fk = forward_kinematics(&robot.chain, &robot.chain.joint_vector(q).unwrap());
+        for (i, frame) in frames.as_array().unwrap().iter().enumerate() {
+            let origin = fk.frame(i).translation.vector;
+            let values = numbers(frame);
+            for k in 0..3 {
+                assert!((values[k] - origin[k]).abs() <= tolerance);
+            }
+        }
+    }
+}
+
+#[test]
+fn degenerate_runs_render_without_non_numbers() {
+    let robot = paper_robot();
+    // One step; constant values; zero errors and solve times (a log axis cannot show 0).
+    let mut single = smooth_run(&robot, "single", 0, 1);
+    single.pos_err = vec![0.0];
+    single.solve_us = vec![0.0];
+    let mut constant = smooth_run(&robot, "constant", 1, 30);
+    constant.q = vec![constant.q[0].clone(); 30];
+    constant.qd = vec![vec![0.0; robot.dof()]; 30];
+    constant.manipulability = vec![0.0; 30];
+    constant.pos_err = vec![0.0; 30];
+    constant.solve_us = vec![7.0; 30];
+    for runs in [vec![single.clone()], vec![constant.clone()], vec![single, constant]] {
+        let html = render_html(&paper_report(&robot, runs)).unwrap();
+        let markup = &html[..html.find("<script").unwrap()];
+        for bad in ["NaN", "inf"] {
+            assert!(!markup.contains(bad), "`{bad}` in the page");
+        }
+        // serde_json writes a non-finite number as null, which `numbers` refuses.
+        for run in embedded_data(&html)["runs"].as_array().unwrap() {
+            for field in ["t_s", "q", "manipulability", "pos_err", "frames", "tool_table"] {
+                assert!(numbers(&run[field]).iter().all(|v| v.is_finite()), "{field}");
+            }
+        }
+    }
 }
