@@ -401,7 +401,7 @@
   playButton.addEventListener('click', () => setPlaying(!state.playing));
   framesToggle.addEventListener('change', render);
   document.addEventListener('keydown', (event) => {
-    if (event.target.tagName === 'INPUT' || event.target.tagName === 'SELECT') return;
+    if (['INPUT', 'SELECT', 'BUTTON'].includes(event.target.tagName)) return;
     if (event.key === ' ') { event.preventDefault(); setPlaying(!state.playing); }
   });
 
