@@ -19,7 +19,15 @@ where
         Some(dir) if !dir.as_os_str().is_empty() => dir,
         _ => Path::new("."),
     };
-    let mut temporary = tempfile::NamedTempFile::new_in(dir).map_err(io_error("cannot create"))?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".rp-planner-");
+    // An output file is an ordinary file (0644 before the umask), not an owner-only temporary.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    let mut temporary = builder.tempfile_in(dir).map_err(io_error("cannot create"))?;
     {
         let mut buffered = std::io::BufWriter::new(temporary.as_file_mut());
         fill(&mut buffered)?;
@@ -38,3 +46,4 @@ pub fn create_output_dir(dir: &Path) -> Result<()> {
         source,
     })
 }
+

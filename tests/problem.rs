@@ -89,3 +89,27 @@ fn duplicate_joint_names_and_too_many_joints_are_rejected() {
     let error = Problem::from_text(&many, Origin::Builtin("test")).unwrap_err().to_string();
     assert!(error.contains("robot.joints") && error.contains("at most 10"), "{error}");
 }
+
+#[test]
+fn atomic_writes_leave_the_old_file_on_failure_and_make_ordinary_files() {
+    use std::io::Write;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("out.csv");
+    rp_planner::output::write_atomically(&path, |w| {
+        w.write_all(b"first\n").map_err(|e| Error::InvalidInput { what: "test".into(), reason: e.to_string() })
+    })
+    .unwrap();
+    let failed = rp_planner::output::write_atomically(&path, |w| {
+        let _ = w.write_all(b"half of a second version");
+        Err(Error::InvalidInput { what: "step 7".into(), reason: "NaN".into() })
+    });
+    assert!(failed.is_err());
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), "first\n");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary file left");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode & 0o044, 0o044, "readable by group and others: {mode:o}");
+    }
+}
