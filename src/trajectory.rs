@@ -220,7 +220,7 @@ impl Trajectory {
                 csv::ErrorKind::Io(source) => source,
                 other => std::io::Error::other(format!("{other:?}")),
             };
-            Error::Io { path: "<CSV output>".into(), action: "cannot write", source }
+            Error::Write { what: "trajectory CSV", source }
         };
         let mut writer = csv::Writer::from_writer(out);
         writer.write_record(&header).map_err(csv_error)?;
