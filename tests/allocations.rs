@@ -1,12 +1,15 @@
-//! No controller step touches the heap, the QP solver's own internals aside: counted with a
-//! global allocator that tallies every allocation made on the test's thread.
+//! Neither the kinematics nor any controller step touches the heap, the QP solver's own
+//! internals aside: counted with a global allocator that tallies every allocation made on the
+//! test's thread.
+
+mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use rp_planner::Problem;
 use rp_planner::controller::{ControllerKind, StepInput, build_controller};
-use rp_planner::kinematics::JointVector;
+use rp_planner::kinematics::{Configuration, JointVector};
 use rp_planner::planner::seam_and_start;
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 
@@ -101,4 +104,26 @@ fn solver_resolve_allocations() -> usize {
     let before = allocations();
     solver.solve();
     allocations() - before
+}
+
+#[test]
+fn kinematics_jacobian_gradient_and_singular_values_do_not_allocate() {
+    let robot = common::paper_robot();
+    let chain = &robot.chain;
+    let mut rng = common::rng(31);
+    // Include near-singular configurations, which take the SVD path of the gradient.
+    let configurations: Vec<_> = (0..64)
+        .map(|i| common::random_q(&mut rng, 7, if i % 2 == 0 { 3.0 } else { 1e-6 }))
+        .collect();
+    let before = allocations();
+    let mut sink = 0.0;
+    for q in &configurations {
+        let configuration = Configuration::new(chain, q);
+        let (w, gradient) = configuration.manipulability_and_gradient(chain);
+        let sigma = configuration.singular_values();
+        sink += w + gradient[2] + sigma.smallest() + configuration.manipulability();
+    }
+    let after = allocations();
+    assert!(sink.is_finite());
+    assert_eq!(after - before, 0, "heap allocations in the kinematics path");
 }
