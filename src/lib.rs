@@ -73,6 +73,7 @@ pub mod error;
 pub mod kinematics;
 pub mod limits;
 pub mod output;
+pub mod pipeline;
 pub mod planner;
 pub mod problem;
 pub mod report;

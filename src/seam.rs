@@ -177,6 +177,14 @@ impl Seam {
         self.pose_at_arc_length(k as f64 * self.speed * self.dt)
     }
 
+    /// The waypoint positions, first to last: the position polyline (length unit).
+    pub fn waypoint_positions(&self) -> Vec<Vector3<f64>> {
+        let mut positions: Vec<Vector3<f64>> =
+            self.segments.iter().map(|segment| segment.start.position).collect();
+        positions.push(self.last.position);
+        positions
+    }
+
     /// The first pose.
     pub fn first_pose(&self) -> Pose {
         self.segments[0].start

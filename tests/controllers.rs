@@ -508,7 +508,9 @@ fn torch_axis_task_tracks_position_and_approach_axis() {
         for record in &trajectory.records {
             let tool = Configuration::new(&torch.robot.chain, &record.q).tool_pose();
             let desired = seam.desired_pose(record.step);
-            let axis_angle = tool.approach().angle(&desired.approach());
+            // atan2 rather than `angle` (acos), which is off by ~1e-8 near zero.
+            let (a, b) = (tool.approach(), desired.approach());
+            let axis_angle = a.cross(&b).norm().atan2(a.dot(&b));
             assert!(
                 record.position_error <= 1e-3,
                 "{kind} step {}: {}",

@@ -1,5 +1,5 @@
-//! `rp-planner run`: follow the problem's seam with one controller (or all) and write the
-//! per-step CSV.
+//! `rp-planner run`: follow the problem's seam with one controller (or all), smooth the result
+//! and write the per-step and the smoothed CSV.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -9,7 +9,9 @@ use rp_planner::kinematics::JointKind;
 use rp_planner::output::{create_output_dir, write_atomically};
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 use rp_planner::trajectory::Violations;
-use rp_planner::{Problem, Robot, Summary, Trajectory, plan};
+use rp_planner::pipeline::{ControllerRun, SmoothedRun, run_controller};
+use rp_planner::smoothing::write_smoothed_csv;
+use rp_planner::{Problem, Robot, Summary, Trajectory};
 
 /// Which controller(s) to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -43,32 +45,74 @@ pub struct RunArgs {
     /// The controller to run.
     #[arg(long, value_enum, default_value_t = ControllerChoice::Qp)]
     controller: ControllerChoice,
-    /// Directory for `<controller>.csv` (created if needed).
+    /// Directory for `<controller>.csv` and `<controller>_smoothed.csv` (created if needed).
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// Skip the jerk-limited smoothing (no `<controller>_smoothed.csv`).
+    #[arg(long)]
+    no_smooth: bool,
 }
 
-/// Runs `run`: every trajectory is computed before any file is written, and each file is
-/// written atomically, so a failed run leaves no CSV behind.
+/// Runs `run`: every trajectory is computed and smoothed before any file is written, and each
+/// file is written atomically, so a failed run leaves no CSV behind.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let problem = match &args.problem {
         Some(path) => Problem::from_file(path)?,
         None => Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM))?,
     };
-    let trajectories = args
+    let runs = args
         .controller
         .kinds()
         .into_iter()
-        .map(|kind| plan(&problem, kind))
-        .collect::<Result<Vec<Trajectory>, _>>()?;
+        .map(|kind| run_controller(&problem, kind, !args.no_smooth))
+        .collect::<Result<Vec<ControllerRun>, _>>()?;
     create_output_dir(&args.out)?;
-    for trajectory in &trajectories {
+    let unit = problem.robot.length_unit;
+    for run in &runs {
+        let trajectory = &run.trajectory;
         let path = args.out.join(format!("{}.csv", trajectory.controller));
         write_atomically(&path, |out| trajectory.write_csv(&problem.robot, out))?;
         let summary = trajectory.summary(&problem.robot);
         print!("{}", summary_text(&problem, trajectory, &summary, &path));
+        if let Some(smoothed) = &run.smoothed {
+            let path = args.out.join(format!("{}_smoothed.csv", trajectory.controller));
+            write_atomically(&path, |out| {
+                write_smoothed_csv(out, &smoothed.trajectory, &smoothed.metrics.seam_deviation, unit)
+            })?;
+            print!("{}", smoothing_text(&problem.robot, smoothed, &path));
+        }
     }
     Ok(())
+}
+
+/// The lines on what smoothing cost.
+fn smoothing_text(robot: &Robot, smoothed: &SmoothedRun, path: &std::path::Path) -> String {
+    let unit = robot.length_unit.symbol();
+    let m = &smoothed.metrics;
+    let usage = &m.limit_usage;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "  smoothed        {} samples every {} s, {:.3} s (+{:.3} s), written to {}",
+        smoothed.trajectory.samples.len(),
+        smoothed.trajectory.output_period,
+        m.smoothed_duration,
+        m.added_duration,
+        path.display()
+    );
+    let _ = writeln!(
+        out,
+        "  deviation       from seam {:.3e} {unit}, from raw path {:.3e} {unit}, orientation {:.3e} rad",
+        m.max_seam_deviation, m.max_raw_path_deviation, m.max_orientation_deviation
+    );
+    let _ = writeln!(
+        out,
+        "  limit usage     velocity {:.0} %, acceleration {:.0} %, jerk {:.0} % of the limits (peak over joints)",
+        100.0 * usage.peak_velocity(),
+        100.0 * usage.peak_acceleration(),
+        100.0 * usage.peak_jerk()
+    );
+    out
 }
 
 /// The few lines printed per controller.

@@ -47,7 +47,11 @@ use crate::seam::TaskMode;
 pub struct QpSettings {
     /// `w_t`, weight of the task slack `‖s‖²` (s²/length², s²/rad²). Default 1e4.
     pub tracking_weight: f64,
-    /// `α`, weight of the manipulability ascent `−∇wᵀqd` (s/length³). Default 1e-4.
+    /// `α`, weight of the manipulability ascent `−∇wᵀqd` (s/length³). Default 3e-6: with the
+    /// default damping the unconstrained null-space rate is `(α/λ) ∇w = 3e-3 ∇w`, which climbs
+    /// the manipulability as fast as the paper's scheme on its examples without the bang-bang
+    /// chatter of a saturating gain (1e-4 saturates the rate limits every step, and smoothing
+    /// the chattering result adds 6.6 s to the 16 s of example 1 instead of 1.0 s).
     pub manipulability_gain: f64,
     /// `λ`, damping of `‖qd‖²` (s²/rad²). Default 1e-3.
     pub damping: f64,
@@ -74,7 +78,7 @@ impl Default for QpSettings {
     fn default() -> Self {
         Self {
             tracking_weight: 1e4,
-            manipulability_gain: 1e-4,
+            manipulability_gain: 3e-6,
             damping: 1e-3,
             influence_distance_deg: 10.0,
             safety_distance_deg: 0.5,

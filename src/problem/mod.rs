@@ -11,6 +11,7 @@ mod limits_spec;
 mod parse;
 mod robot_spec;
 mod seam_spec;
+mod smoothing_spec;
 mod start_spec;
 
 use std::path::{Path, PathBuf};
@@ -27,6 +28,7 @@ use crate::controller::ControllerSettings;
 use crate::error::{Error, Result};
 use crate::robot::Robot;
 use crate::seam::Seam;
+use crate::smoothing::SmootherSettings;
 use parse::{Checker, parse_toml};
 
 /// Where a problem file came from: a path on disk or a file compiled into the binary.
@@ -92,6 +94,9 @@ pub struct ProblemSpec {
     pub controller: ControllerSettings,
     /// Overrides of the robot's rate limits, for every joint.
     pub limits: Option<LimitsSpec>,
+    /// Smoothing settings; every field has a default.
+    #[serde(default)]
+    pub smoothing: SmootherSettings,
 }
 
 /// A file that holds only a robot, as read through `robot_file`.
@@ -116,6 +121,8 @@ pub struct Problem {
     pub seam: Option<Seam>,
     /// Controller settings (defaults where the file says nothing).
     pub controller: ControllerSettings,
+    /// Smoothing settings (defaults where the file says nothing).
+    pub smoothing: SmootherSettings,
 }
 
 impl Problem {
@@ -167,6 +174,7 @@ impl Problem {
         let start = spec.start.as_ref().map(|s| s.validate(check, &robot)).transpose()?;
         let seam = spec.seam.as_ref().map(|s| s.validate(check)).transpose()?;
         spec.controller.validate(check)?;
-        Ok(Self { origin, robot, start, seam, controller: spec.controller })
+        spec.smoothing.validate(check)?;
+        Ok(Self { origin, robot, start, seam, controller: spec.controller, smoothing: spec.smoothing })
     }
 }

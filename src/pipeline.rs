@@ -1,0 +1,54 @@
+//! The whole data flow for one controller: problem → planner → raw trajectory → smoother →
+//! smoothing metrics. `run` and `compare` both go through here, so that what they write is
+//! computed the same way.
+
+use crate::controller::ControllerKind;
+use crate::error::{Error, Result};
+use crate::kinematics::JointVector;
+use crate::planner::plan;
+use crate::problem::Problem;
+use crate::robot::JointLimits;
+use crate::smoothing::{SmoothedTrajectory, Smoother, SmoothingMetrics, smoothing_metrics};
+use crate::trajectory::Trajectory;
+
+/// A smoothed trajectory and what smoothing cost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmoothedRun {
+    /// The jerk-limited trajectory, from rest to rest.
+    pub trajectory: SmoothedTrajectory,
+    /// Its deviation from the seam and from the raw path, added duration and limit usage.
+    pub metrics: SmoothingMetrics,
+}
+
+/// One controller's raw trajectory and, unless smoothing was skipped, its smoothed version.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerRun {
+    /// The per-step raw trajectory.
+    pub trajectory: Trajectory,
+    /// The smoothed trajectory, when smoothing was asked for.
+    pub smoothed: Option<SmoothedRun>,
+}
+
+/// Plans `problem` with controller `kind` and, when `smooth` is set, smooths the result with
+/// the problem's `[smoothing]` settings.
+pub fn run_controller(problem: &Problem, kind: ControllerKind, smooth: bool) -> Result<ControllerRun> {
+    let trajectory = plan(problem, kind)?;
+    let smoothed = if smooth { Some(smooth_trajectory(problem, &trajectory)?) } else { None };
+    Ok(ControllerRun { trajectory, smoothed })
+}
+
+/// Smooths a raw trajectory of `problem` and measures the cost against its seam.
+pub fn smooth_trajectory(problem: &Problem, trajectory: &Trajectory) -> Result<SmoothedRun> {
+    let seam = problem.seam.as_ref().ok_or_else(|| Error::InvalidField {
+        file: problem.origin.display_name(),
+        field: "seam".into(),
+        reason: "missing: smoothing measures the deviation from a [seam]".into(),
+    })?;
+    let robot = &problem.robot;
+    let limits: Vec<JointLimits> = robot.joints.iter().map(|joint| joint.limits).collect();
+    let smoother = Smoother::new(&limits, problem.smoothing)?;
+    let raw: Vec<JointVector> = trajectory.records.iter().map(|record| record.q).collect();
+    let smoothed = smoother.smooth(&raw, seam.dt())?;
+    let metrics = smoothing_metrics(&robot.chain, &limits, &raw, &smoothed, &seam.waypoint_positions())?;
+    Ok(SmoothedRun { trajectory: smoothed, metrics })
+}
