@@ -66,6 +66,28 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+
+    /// The closed-form inverse kinematics does not apply to a chain (its structure differs
+    /// from the paper's robot–positioner chain).
+    #[error("the closed-form inverse kinematics does not apply to this chain: {reason}")]
+    ClosedFormNotApplicable {
+        /// Which row or parameter differs, on one line.
+        reason: String,
+    },
+
+    /// A tool pose cannot be reached; says by how much.
+    #[error("{0}")]
+    Unreachable(crate::ik::OutOfReach),
+
+    /// Inverse kinematics found solutions, but none fits the joint limits, even after shifting
+    /// revolute joints by multiples of 2π.
+    #[error("none of the {solutions} inverse-kinematics solutions fits the joint limits; the closest misses {closest}")]
+    NoSolutionWithinLimits {
+        /// How many solutions were tried.
+        solutions: usize,
+        /// The closest miss: joint name and by how much, with its unit.
+        closest: String,
+    },
 }
 
 /// The crate's result type.

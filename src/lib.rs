@@ -22,6 +22,7 @@
 //! without heap allocation (see [`kinematics`]).
 
 pub mod error;
+pub mod ik;
 pub mod kinematics;
 pub mod problem;
 pub mod robot;

@@ -1,0 +1,365 @@
+//! Closed-form inverse kinematics of the robot–positioner chain with the tilt fixed.
+//!
+//! The paper's method (§2, Table 3), re-derived because the printed formulas are garbled.
+//! With the tilt `q2 = C` fixed, frame 2 (the robot base) is `Rz(θ1) · F`, `F` constant.
+//!
+//! 1. **Table.** The waist axis `z3` is perpendicular to `z2` (`α3 = ±90°`, `a3 = 0`), and the
+//!    shoulder, elbow and wrist-pitch axes are parallel to `z3` with no offsets along it, so
+//!    the tool point and the approach axis lie in a plane through the waist axis: in frame 2
+//!    coordinates `(a' × p')_z = 0`, `p'` the tool point from the origin of frame 2, `a'` the
+//!    approach axis. With `n = R_F e_z`, `k = t_F × n` and `m = a × p` (base frame), this reads
+//!    `(Rz(θ1) n)·m − (Rz(θ1) k)·a = 0`, that is `A cos θ1 + B sin θ1 = K` with
+//!    `A = n_x m_x + n_y m_y − k_x a_x − k_y a_y`, `B = n_x m_y − n_y m_x + k_y a_x − k_x a_y`,
+//!    `K = k_z a_z − n_z m_z`; `θ1 = atan2(B, A) ± acos(K / √(A² + B²))`.
+//! 2. **Waist.** `x3 = (cos θ3, sin θ3, 0)` in frame 2 lies along the horizontal part of `p'`
+//!    (of `a'` when the tool point is on the waist axis): `θ3 = atan2(p'_y, p'_x)` (facing) or
+//!    that plus π (reaching over).
+//! 3. **Wrist pitch sum.** In frame 3 the approach axis is `sin α6 (sin θ456, −cos θ456, 0)`,
+//!    `θ456 = θ4 + θ5 + θ6`.
+//! 4. **Planar arm.** The wrist-pitch axis is at `p'' − d7 a'' − a6 (cos θ456, sin θ456)`; the
+//!    law of cosines gives `cos θ5`, both signs of `θ5`, then `θ4`; `θ6 = θ456 − θ4 − θ5`.
+//! 5. **Roll.** `θ7` is the angle of the target's x axis in frame 6.
+//!
+//! Every branch is checked by forward kinematics against [`POSITION_TOLERANCE`] and
+//! [`ORIENTATION_TOLERANCE`] before it is returned.
+//!
+//! When `A = B = K = 0` (for the paper's chain: tilt 0 and a vertical approach axis, so the
+//! table, waist and wrist-roll axes are parallel) every table angle satisfies step 1: the
+//! solutions form a one-parameter family in `q1`, which is sampled at [`FAMILY_SAMPLES`]
+//! table angles. Likewise, when the tool point lies on the waist axis with the approach along
+//! it, the waist angle is free and is sampled.
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::{IsometryMatrix3, Vector3};
+
+use super::reach::{OutOfReach, ReachFailure};
+use super::solution::{Branch, ElbowBranch, IkSolution, IkSolutions, TableRoot, WaistBranch};
+use super::{ORIENTATION_TOLERANCE, POSITION_TOLERANCE, pose_error, wrap_angle};
+use crate::error::{Error, Result};
+use crate::kinematics::{Chain, Configuration, DhRow, JointKind, JointVector, Pose, manipulability, singular_values};
+
+/// How many values of the free parameter sample a degenerate family (every 5°).
+pub const FAMILY_SAMPLES: usize = 72;
+
+/// Structure tolerance: an angle (rad) or a length relative to the chain's length scale that
+/// counts as zero when matching a chain against the required structure.
+const STRUCTURE_TOLERANCE: f64 = 1e-12;
+
+/// `A`, `B`, `K` (length) below this times the chain's length scale count as zero: the pose is
+/// degenerate. Rounding leaves them near 1e-16 of the scale.
+const DEGENERACY_TOLERANCE: f64 = 1e-12;
+
+/// A horizontal component (length relative to the scale, or of the unit approach axis) below
+/// this cannot fix the waist angle.
+const DIRECTION_TOLERANCE: f64 = 1e-12;
+
+/// Relative amount by which `|K/R|` or `|cos θ5|` may exceed 1 through rounding and still be
+/// treated as the tangent case.
+const TANGENT_TOLERANCE: f64 = 1e-12;
+
+/// The closed-form solver of one chain with the structure of the paper's robot–positioner
+/// chain. Building it checks the structure once; solving is allocation-free for regular poses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedForm {
+    chain: Chain,
+    /// `Tz(d1) Rx(α1)`: row 1 without its joint rotation.
+    table_fixed: IsometryMatrix3<f64>,
+    /// `sin α6` (±1): which way the wrist pitch turns the approach axis.
+    sin_alpha6: f64,
+    /// Upper-arm, forearm and wrist-pitch link lengths `a4, a5, a6` and the tool offset `d7`.
+    a4: f64,
+    a5: f64,
+    a6: f64,
+    d7: f64,
+    /// The chain's length scale (sum of |a| and |d|, at least 1).
+    scale: f64,
+    /// What each solution carries.
+    metrics: Metrics,
+}
+
+/// What each returned solution carries besides its joint vector and branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Metrics {
+    /// Manipulability and σ_min (the default). σ_min needs a singular value decomposition,
+    /// which costs more than the rest of a branch's solution.
+    #[default]
+    ManipulabilityAndSigmaMin,
+    /// Manipulability only (`sigma_min` is `None`): for bulk use such as manipulability maps.
+    Manipulability,
+}
+
+/// Every closed-form solution of `pose` with the tilt (joint 2) at `tilt` (rad), best
+/// manipulability first. See [`ClosedForm`].
+pub fn closed_form_ik(chain: &Chain, pose: &Pose, tilt: f64) -> Result<IkSolutions> {
+    ClosedForm::new(chain)?.solve(pose, tilt)
+}
+
+impl ClosedForm {
+    /// The solver for `chain`, or [`Error::ClosedFormNotApplicable`] naming the first row that
+    /// differs from the required structure: seven revolute joints with, 1-based,
+    /// `a1 = 0`; joint 2 (the tilt) anything; `a3 = 0`, `α3 = ±90°`; `α4 = α5 = 0`,
+    /// `d4 = d5 = 0`, `a4, a5 ≠ 0`; `d6 = 0`, `α6 = ±90°`; `a7 = 0`, `α7 = 0`. Joint-angle
+    /// offsets and the other lengths are free.
+    pub fn new(chain: &Chain) -> Result<Self> {
+        let rows = chain.rows();
+        let fail = |reason: String| Error::ClosedFormNotApplicable { reason };
+        if rows.len() != 7 {
+            return Err(fail(format!("it has {} joints, the structure has 7", rows.len())));
+        }
+        if let Some(i) = rows.iter().position(|r| r.kind != JointKind::Revolute) {
+            return Err(fail(format!("joint {} is prismatic, all seven must be revolute", i + 1)));
+        }
+        let scale = rows.iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(1.0);
+        let zero_length = |value: f64| value.abs() <= STRUCTURE_TOLERANCE * scale;
+        let zero_twist = |row: &DhRow| wrap_angle(row.alpha).abs() <= STRUCTURE_TOLERANCE;
+        let right_twist = |row: &DhRow| row.alpha.cos().abs() <= STRUCTURE_TOLERANCE;
+        let checks: [(bool, &str); 10] = [
+            (zero_length(rows[0].a), "a1 must be 0 (the table axis carries no link length)"),
+            (zero_length(rows[2].a), "a3 must be 0"),
+            (right_twist(&rows[2]), "alpha3 must be +-90 deg (waist perpendicular to the robot base axis)"),
+            (zero_twist(&rows[3]) && zero_twist(&rows[4]), "alpha4 and alpha5 must be 0 (parallel shoulder, elbow and wrist-pitch axes)"),
+            (zero_length(rows[3].d) && zero_length(rows[4].d), "d4 and d5 must be 0 (a planar arm)"),
+            (!zero_length(rows[3].a) && !zero_length(rows[4].a), "a4 and a5 must not be 0"),
+            (zero_length(rows[5].d), "d6 must be 0"),
+            (right_twist(&rows[5]), "alpha6 must be +-90 deg"),
+            (zero_length(rows[6].a), "a7 must be 0"),
+            (zero_twist(&rows[6]), "alpha7 must be 0 (approach axis along the roll axis)"),
+        ];
+        if let Some((_, reason)) = checks.iter().find(|(ok, _)| !ok) {
+            return Err(fail((*reason).to_string()));
+        }
+        Ok(Self {
+            chain: chain.clone(),
+            table_fixed: rows[0].transform(-rows[0].theta_offset),
+            sin_alpha6: rows[5].alpha.sin().signum(),
+            a4: rows[3].a,
+            a5: rows[4].a,
+            a6: rows[5].a,
+            d7: rows[6].d,
+            scale,
+            metrics: Metrics::default(),
+        })
+    }
+
+    /// The same solver, with each solution carrying `metrics`.
+    pub fn with_metrics(self, metrics: Metrics) -> Self {
+        Self { metrics, ..self }
+    }
+
+    /// The chain this solver was built for.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// Every solution of `pose` at `tilt` (rad), best manipulability first.
+    pub fn solve(&self, pose: &Pose, tilt: f64) -> Result<IkSolutions> {
+        let mut solutions = IkSolutions::new();
+        self.solve_into(pose, tilt, &mut solutions)?;
+        Ok(solutions)
+    }
+
+    /// As [`Self::solve`], into `out` (cleared first). For a regular pose this does not
+    /// allocate; a degenerate pose fills `out`'s heap part, which is reused on the next call.
+    ///
+    /// Fails with [`Error::Unreachable`] when no branch reaches the pose, saying how far out
+    /// of reach the closest branch is. `out` may be empty without an error only when every
+    /// solved branch failed the forward-kinematics check ([`IkSolutions::rejected`]).
+    pub fn solve_into(&self, pose: &Pose, tilt: f64, out: &mut IkSolutions) -> Result<()> {
+        out.clear();
+        let mut closest = None;
+        let fixed = self.table_fixed * self.chain.rows()[1].transform(tilt);
+        let n = fixed.rotation * Vector3::z();
+        let k = fixed.translation.vector.cross(&n);
+        let a = pose.approach();
+        let m = a.cross(&pose.position);
+        let big_a = n.x * m.x + n.y * m.y - k.x * a.x - k.y * a.y;
+        let big_b = n.x * m.y - n.y * m.x + k.y * a.x - k.x * a.y;
+        let big_k = k.z * a.z - n.z * m.z;
+        let r = big_a.hypot(big_b);
+        let zero = DEGENERACY_TOLERANCE * self.scale;
+        if r <= zero && big_k.abs() <= zero {
+            out.set_free_joint(0);
+            for i in 0..FAMILY_SAMPLES {
+                let q1 = -PI + i as f64 * TAU / FAMILY_SAMPLES as f64;
+                self.solve_table_angle(pose, tilt, q1, TableRoot::Free, out, &mut closest);
+            }
+        } else {
+            let excess = big_k.abs() - r;
+            if excess > TANGENT_TOLERANCE * self.scale {
+                return Err(Error::Unreachable(OutOfReach {
+                    failure: ReachFailure::ArmPlane,
+                    distance: excess,
+                    unit: None,
+                }));
+            }
+            let phi = big_b.atan2(big_a);
+            let delta = (big_k / r).clamp(-1.0, 1.0).acos();
+            let offset = self.chain.rows()[0].theta_offset;
+            self.solve_table_angle(pose, tilt, phi + delta - offset, TableRoot::Plus, out, &mut closest);
+            if delta > TANGENT_TOLERANCE && PI - delta > TANGENT_TOLERANCE {
+                self.solve_table_angle(pose, tilt, phi - delta - offset, TableRoot::Minus, out, &mut closest);
+            }
+        }
+        out.sort_by_manipulability();
+        match closest {
+            Some(miss) if out.is_empty() && out.rejected() == 0 => Err(Error::Unreachable(miss)),
+            _ => Ok(()),
+        }
+    }
+
+    /// Every solution of `pose` at `tilt` with the table angle `q1` given too (rad), best
+    /// manipulability first: the points of a degenerate family, or the arm's own inverse
+    /// kinematics. Branches that `q1` does not fit fail the forward-kinematics check and are
+    /// counted in [`IkSolutions::rejected`]; fails with [`Error::Unreachable`] when the arm
+    /// cannot reach at all.
+    pub fn solve_with_table_angle(&self, pose: &Pose, tilt: f64, q1: f64, out: &mut IkSolutions) -> Result<()> {
+        out.clear();
+        let mut closest = None;
+        self.solve_table_angle(pose, tilt, q1, TableRoot::Free, out, &mut closest);
+        out.sort_by_manipulability();
+        match closest {
+            Some(miss) if out.is_empty() && out.rejected() == 0 => Err(Error::Unreachable(miss)),
+            _ => Ok(()),
+        }
+    }
+
+    /// Steps 2–5 for one table angle `q1` (rad).
+    fn solve_table_angle(
+        &self,
+        pose: &Pose,
+        tilt: f64,
+        q1: f64,
+        table: TableRoot,
+        out: &mut IkSolutions,
+        closest: &mut Option<OutOfReach>,
+    ) {
+        let rows = self.chain.rows();
+        let base = rows[0].transform(q1) * rows[1].transform(tilt);
+        let point = base.inverse_transform_point(&pose.position.into());
+        let approach = base.rotation.inverse() * pose.approach();
+        let offset = rows[2].theta_offset;
+        let along_point = point.x.hypot(point.y) > DIRECTION_TOLERANCE * self.scale;
+        let along_approach = approach.x.hypot(approach.y) > DIRECTION_TOLERANCE;
+        let joints = JointsSoFar { q1, tilt };
+        if along_point || along_approach {
+            let theta3 = if along_point { point.y.atan2(point.x) } else { approach.y.atan2(approach.x) };
+            for (theta, waist) in [(theta3, WaistBranch::Facing), (theta3 + PI, WaistBranch::Over)] {
+                let branch = BranchSoFar { table, waist };
+                self.solve_waist_angle(pose, &base, joints, theta - offset, branch, out, closest);
+            }
+            return;
+        }
+        // The tool point is on the waist axis and the approach along it: any waist angle works.
+        let samples = if out.free_joint() == Some(0) {
+            // Already sampling the table angle; one waist angle per sample keeps the family 1-D.
+            1
+        } else {
+            out.set_free_joint(2);
+            FAMILY_SAMPLES
+        };
+        for i in 0..samples {
+            let q3 = -PI + i as f64 * TAU / FAMILY_SAMPLES as f64;
+            let branch = BranchSoFar { table, waist: WaistBranch::Free };
+            self.solve_waist_angle(pose, &base, joints, q3, branch, out, closest);
+        }
+    }
+
+    /// Steps 3–5 for one waist angle `q3` (rad), both elbow branches.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_waist_angle(
+        &self,
+        pose: &Pose,
+        base: &IsometryMatrix3<f64>,
+        joints: JointsSoFar,
+        q3: f64,
+        branch: BranchSoFar,
+        out: &mut IkSolutions,
+        closest: &mut Option<OutOfReach>,
+    ) {
+        let rows = self.chain.rows();
+        let waist = base * rows[2].transform(q3);
+        let point = waist.inverse_transform_point(&pose.position.into()).coords;
+        let approach = waist.rotation.inverse() * pose.approach();
+        let s = self.sin_alpha6;
+        let theta456 = (approach.x * s).atan2(-approach.y * s);
+        let (s456, c456) = theta456.sin_cos();
+        let wrist = point - self.d7 * approach;
+        let (x, y) = (wrist.x - self.a6 * c456, wrist.y - self.a6 * s456);
+        let (a4, a5) = (self.a4, self.a5);
+        let reach2 = x * x + y * y;
+        let cos5 = (reach2 - a4 * a4 - a5 * a5) / (2.0 * a4 * a5);
+        if cos5.abs() > 1.0 + TANGENT_TOLERANCE {
+            let reach = reach2.sqrt();
+            let (outer, inner) = (a4.abs() + a5.abs(), (a4.abs() - a5.abs()).abs());
+            let miss = if reach > outer {
+                OutOfReach { failure: ReachFailure::BeyondReach, distance: reach - outer, unit: None }
+            } else {
+                OutOfReach { failure: ReachFailure::InsideReach, distance: inner - reach, unit: None }
+            };
+            if closest.is_none_or(|c| miss.distance < c.distance) {
+                *closest = Some(miss);
+            }
+            return;
+        }
+        // The roll: the target's x axis in frame 6, with R6 = R3 Rz(θ456) Rx(α6) and cos α6 = 0.
+        let x_axis = waist.rotation.inverse() * pose.rotation.matrix().column(0);
+        let x_along = c456 * x_axis.x + s456 * x_axis.y;
+        let theta7 = (s * x_axis.z).atan2(x_along);
+        let theta5 = cos5.clamp(-1.0, 1.0).acos();
+        let both = theta5 > TANGENT_TOLERANCE && PI - theta5 > TANGENT_TOLERANCE;
+        let elbows = [(theta5, ElbowBranch::Positive), (-theta5, ElbowBranch::Negative)];
+        for &(theta5, elbow) in &elbows[..if both { 2 } else { 1 }] {
+            let (s5, c5) = theta5.sin_cos();
+            let theta4 = y.atan2(x) - (a5 * s5).atan2(a4 + a5 * c5);
+            let theta6 = theta456 - theta4 - theta5;
+            let mut q = JointVector::zeros();
+            let angles = [joints.q1, joints.tilt, q3, theta4, theta5, theta6, theta7];
+            for (i, (value, row)) in angles.iter().zip(rows).enumerate() {
+                // q1, the tilt and q3 are joint values already; the rest are DH angles.
+                let offset = if i < 3 { 0.0 } else { row.theta_offset };
+                q[i] = wrap_angle(value - offset);
+            }
+            let full = Branch { table: branch.table, waist: branch.waist, elbow };
+            self.verify_and_push(pose, q, full, out);
+        }
+    }
+
+    /// Checks `q` by forward kinematics and adds it with its manipulability (and σ_min, when
+    /// [`Metrics::ManipulabilityAndSigmaMin`]).
+    fn verify_and_push(&self, pose: &Pose, q: JointVector, branch: Branch, out: &mut IkSolutions) {
+        let configuration = Configuration::new(&self.chain, &q);
+        let (position_error, orientation_error) = pose_error(configuration.frames().tool(), pose);
+        if !(position_error <= POSITION_TOLERANCE && orientation_error <= ORIENTATION_TOLERANCE) {
+            out.reject();
+            return;
+        }
+        let jacobian = configuration.jacobian();
+        let sigma_min = match self.metrics {
+            Metrics::ManipulabilityAndSigmaMin => Some(singular_values(jacobian, 7).smallest()),
+            Metrics::Manipulability => None,
+        };
+        out.push(IkSolution {
+            q,
+            branch,
+            manipulability: manipulability(jacobian),
+            sigma_min,
+            position_error,
+            orientation_error,
+        });
+    }
+}
+
+/// The joints fixed before the waist: the table angle and the tilt (rad).
+#[derive(Debug, Clone, Copy)]
+struct JointsSoFar {
+    q1: f64,
+    tilt: f64,
+}
+
+/// The table root and waist branch chosen before the elbow.
+#[derive(Debug, Clone, Copy)]
+struct BranchSoFar {
+    table: TableRoot,
+    waist: WaistBranch,
+}
