@@ -18,12 +18,15 @@ struct Arguments {
 enum Command {
     /// Forward kinematics, Jacobian, manipulability and singularity analysis at a configuration.
     Kin(cli::kin::KinArgs),
+    /// Inverse kinematics with the positioner tilt fixed: every solution of a tool pose.
+    Ik(cli::ik::IkArgs),
 }
 
 fn main() -> ExitCode {
     let arguments = Arguments::parse();
     let outcome = match arguments.command {
         Command::Kin(args) => cli::kin::run(&args),
+        Command::Ik(args) => cli::ik::run(&args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

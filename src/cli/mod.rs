@@ -1,5 +1,6 @@
 //! One module per subcommand; shared argument handling here.
 
+pub mod ik;
 pub mod kin;
 
 use std::path::Path;

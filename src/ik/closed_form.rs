@@ -39,6 +39,9 @@ use super::{ORIENTATION_TOLERANCE, POSITION_TOLERANCE, pose_error, wrap_angle};
 use crate::error::{Error, Result};
 use crate::kinematics::{Chain, Configuration, DhRow, JointKind, JointVector, Pose, manipulability, singular_values};
 
+/// The joint (0-based) held at the given tilt: the positioner's tilt, joint 2 of the chain.
+pub const TILT_JOINT: usize = 1;
+
 /// How many values of the free parameter sample a degenerate family (every 5°).
 pub const FAMILY_SAMPLES: usize = 72;
 
@@ -168,7 +171,7 @@ impl ClosedForm {
     pub fn solve_into(&self, pose: &Pose, tilt: f64, out: &mut IkSolutions) -> Result<()> {
         out.clear();
         let mut closest = None;
-        let fixed = self.table_fixed * self.chain.rows()[1].transform(tilt);
+        let fixed = self.table_fixed * self.chain.rows()[TILT_JOINT].transform(tilt);
         let n = fixed.rotation * Vector3::z();
         let k = fixed.translation.vector.cross(&n);
         let a = pose.approach();
@@ -235,7 +238,7 @@ impl ClosedForm {
         closest: &mut Option<OutOfReach>,
     ) {
         let rows = self.chain.rows();
-        let base = rows[0].transform(q1) * rows[1].transform(tilt);
+        let base = rows[0].transform(q1) * rows[TILT_JOINT].transform(tilt);
         let point = base.inverse_transform_point(&pose.position.into());
         let approach = base.rotation.inverse() * pose.approach();
         let offset = rows[2].theta_offset;

@@ -7,18 +7,22 @@
 //! - [`numerical`]: damped least squares on the 6-D pose error for any chain, joint limits
 //!   respected, from several seeded starts; the cross-check of the closed form.
 //! - [`limits`]: joint bounds, and fitting revolute angles into their limits by 2π shifts.
+//! - [`choose_solution`]: one solution by a rule (highest manipulability, nearest to a
+//!   configuration), within the limits: the IK start rule of problem files.
 //!
 //! Units: angles in rad, lengths in the chain's length unit. A pose's error is measured as the
 //! distance between tool points (length unit) and the angle of the rotation vector of
 //! `R_reached R_targetᵀ` (rad).
 
+mod choose;
 pub mod closed_form;
 pub mod limits;
 pub mod numerical;
 mod reach;
 mod solution;
 
-pub use closed_form::{ClosedForm, FAMILY_SAMPLES, Metrics, closed_form_ik};
+pub use choose::{SolutionChoice, choose_solution};
+pub use closed_form::{ClosedForm, FAMILY_SAMPLES, Metrics, TILT_JOINT, closed_form_ik};
 pub use limits::{JointBounds, LimitMiss, fit_to_limits};
 pub use numerical::{IkStatus, NumericalIkOutcome, NumericalIkSettings, numerical_ik, numerical_ik_solutions};
 pub use reach::{OutOfReach, ReachFailure};

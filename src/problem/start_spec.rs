@@ -1,9 +1,21 @@
 //! The `[start]` section: where a run begins in joint space.
+//!
+//! Either an explicit joint vector, or the inverse kinematics of the path's first pose with the
+//! positioner tilt fixed and a rule that picks one solution:
+//!
+//! ```toml
+//! [start]
+//! joints = [169.593, 0, -28.467, -106.561, -172.988, 99.549, 38.874]   # deg / length unit
+//! # or
+//! tilt = 0.0                       # deg
+//! choose = "max_manipulability"    # or: nearest_to = [170, 0, -30, -105, -175, 100, 40]
+//! ```
 
 use serde::Deserialize;
 
 use super::parse::Checker;
 use crate::error::Result;
+use crate::ik::{ClosedForm, SolutionChoice, TILT_JOINT, choose_solution};
 use crate::kinematics::{JointKind, JointVector, Pose};
 use crate::robot::Robot;
 
@@ -14,6 +26,21 @@ pub struct StartSpec {
     /// An explicit start configuration, one value per joint: deg for revolute joints, length
     /// unit for prismatic ones.
     pub joints: Option<Vec<f64>>,
+    /// Or: solve the closed-form inverse kinematics of the path's first pose with the
+    /// positioner tilt at this angle (deg).
+    pub tilt: Option<f64>,
+    /// With `tilt`: take the solution with the highest manipulability.
+    pub choose: Option<ChooseSpec>,
+    /// With `tilt`: take the solution nearest this configuration (deg / length unit).
+    pub nearest_to: Option<Vec<f64>>,
+}
+
+/// The values `choose` accepts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChooseSpec {
+    /// The solution with the highest manipulability.
+    MaxManipulability,
 }
 
 /// How a run chooses its start configuration.
@@ -21,14 +48,27 @@ pub struct StartSpec {
 pub enum StartRule {
     /// Start exactly here (rad / length unit, padded), already checked against the limits.
     Joints(JointVector),
+    /// The closed-form inverse kinematics of the first pose with the tilt at `tilt` (rad),
+    /// the solution picked by `choice` among those within the joint limits.
+    InverseKinematics {
+        /// The positioner tilt (rad), within its limits.
+        tilt: f64,
+        /// Which solution.
+        choice: SolutionChoice,
+    },
 }
 
 impl StartRule {
     /// The start configuration (rad / length unit, padded) for a path whose first tool pose is
     /// `first_pose`.
-    pub fn resolve(&self, _robot: &Robot, _first_pose: &Pose) -> Result<JointVector> {
+    ///
+    /// For [`StartRule::InverseKinematics`] this fails with [`crate::Error::Unreachable`] when
+    /// the pose is out of reach at the tilt (saying by how much) and with
+    /// [`crate::Error::NoSolutionWithinLimits`] when no solution fits the joint limits.
+    pub fn resolve(&self, robot: &Robot, first_pose: &Pose) -> Result<JointVector> {
         match self {
             Self::Joints(q) => Ok(*q),
+            Self::InverseKinematics { tilt, choice } => choose_solution(robot, first_pose, *tilt, choice),
         }
     }
 }
@@ -36,40 +76,100 @@ impl StartRule {
 impl StartSpec {
     /// Validates the section against `robot`.
     pub(crate) fn validate(&self, check: Checker<'_>, robot: &Robot) -> Result<StartRule> {
-        let Some(values) = &self.joints else {
-            return Err(check.error("start", "give the start configuration as `joints = [...]`"));
-        };
-        if values.len() != robot.dof() {
+        match (&self.joints, self.tilt) {
+            (Some(values), None) => {
+                if self.choose.is_some() || self.nearest_to.is_some() {
+                    let field = if self.choose.is_some() { "start.choose" } else { "start.nearest_to" };
+                    return Err(check.error(field, "only with `tilt`; `joints` already fixes the start"));
+                }
+                let q = joint_values(check, robot, "start.joints", values)?;
+                check_limits(check, robot, values, &q)?;
+                Ok(StartRule::Joints(q))
+            }
+            (None, Some(tilt)) => self.validate_inverse_kinematics(check, robot, tilt),
+            (Some(_), Some(_)) => Err(check.error("start.tilt", "give either `joints` or `tilt`, not both")),
+            (None, None) => Err(check.error(
+                "start",
+                "give the start configuration as `joints = [...]`, or `tilt = <deg>` with a choice rule",
+            )),
+        }
+    }
+
+    fn validate_inverse_kinematics(&self, check: Checker<'_>, robot: &Robot, tilt_deg: f64) -> Result<StartRule> {
+        ClosedForm::new(&robot.chain).map_err(|error| check.error("start.tilt", error.to_string()))?;
+        let tilt = check.finite("start.tilt", tilt_deg, 3600.0)?.to_radians();
+        let joint = &robot.joints[TILT_JOINT];
+        if tilt < joint.limits.min || tilt > joint.limits.max {
             return Err(check.error(
-                "start.joints",
-                format!("{} values, but the robot has {} joints", values.len(), robot.dof()),
+                "start.tilt",
+                format!(
+                    "{tilt_deg} deg is outside the limits of `{}` [{}, {}] deg",
+                    joint.name,
+                    joint.limits.min.to_degrees(),
+                    joint.limits.max.to_degrees()
+                ),
             ));
         }
-        let mut q = JointVector::zeros();
-        for (i, (&value, joint)) in values.iter().zip(&robot.joints).enumerate() {
-            let field = format!("start.joints[{i}]");
-            let value = check.finite(&field, value, 1e6)?;
-            q[i] = match joint.kind {
-                JointKind::Revolute => value.to_radians(),
-                JointKind::Prismatic => value,
-            };
-            let limits = joint.limits;
-            if q[i] < limits.min || q[i] > limits.max {
-                let (shown, unit, scale) = match joint.kind {
-                    JointKind::Revolute => (value, "deg", 180.0 / std::f64::consts::PI),
-                    JointKind::Prismatic => (value, robot.length_unit.symbol(), 1.0),
-                };
+        let choice = match (self.choose, &self.nearest_to) {
+            (Some(ChooseSpec::MaxManipulability), None) => SolutionChoice::MaxManipulability,
+            (None, Some(values)) => {
+                SolutionChoice::NearestTo(joint_values(check, robot, "start.nearest_to", values)?)
+            }
+            (Some(_), Some(_)) => {
+                return Err(check.error("start.nearest_to", "give either `choose` or `nearest_to`, not both"));
+            }
+            (None, None) => {
                 return Err(check.error(
-                    field,
-                    format!(
-                        "{shown} {unit} is outside the limits of `{}` [{}, {}] {unit}",
-                        joint.name,
-                        limits.min * scale,
-                        limits.max * scale
-                    ),
+                    "start.choose",
+                    "with `tilt`, give `choose = \"max_manipulability\"` or `nearest_to = [...]`",
                 ));
             }
-        }
-        Ok(StartRule::Joints(q))
+        };
+        Ok(StartRule::InverseKinematics { tilt, choice })
     }
+}
+
+/// `values` (deg for revolute joints, length unit for prismatic ones) as a padded joint vector
+/// in rad / length unit, one per joint of `robot`.
+fn joint_values(check: Checker<'_>, robot: &Robot, field: &str, values: &[f64]) -> Result<JointVector> {
+    if values.len() != robot.dof() {
+        return Err(check.error(
+            field,
+            format!("{} values, but the robot has {} joints", values.len(), robot.dof()),
+        ));
+    }
+    let mut q = JointVector::zeros();
+    for (i, (&value, joint)) in values.iter().zip(&robot.joints).enumerate() {
+        let value = check.finite(&format!("{field}[{i}]"), value, 1e6)?;
+        q[i] = match joint.kind {
+            JointKind::Revolute => value.to_radians(),
+            JointKind::Prismatic => value,
+        };
+    }
+    Ok(q)
+}
+
+/// Checks an explicit start configuration `q` (converted from `values` as written) against the
+/// joint limits.
+fn check_limits(check: Checker<'_>, robot: &Robot, values: &[f64], q: &JointVector) -> Result<()> {
+    for (i, joint) in robot.joints.iter().enumerate() {
+        let limits = joint.limits;
+        if q[i] < limits.min || q[i] > limits.max {
+            let (unit, scale) = match joint.kind {
+                JointKind::Revolute => ("deg", 180.0 / std::f64::consts::PI),
+                JointKind::Prismatic => (robot.length_unit.symbol(), 1.0),
+            };
+            return Err(check.error(
+                format!("start.joints[{i}]"),
+                format!(
+                    "{} {unit} is outside the limits of `{}` [{}, {}] {unit}",
+                    values[i],
+                    joint.name,
+                    limits.min * scale,
+                    limits.max * scale
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

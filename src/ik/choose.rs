@@ -1,0 +1,146 @@
+//! Choosing one closed-form solution of a pose: the rule of a problem's `[start]` section.
+
+use super::closed_form::{ClosedForm, Metrics};
+use super::limits::{LimitMiss, fit_to_limits};
+use super::solution::{IkSolution, IkSolutions};
+use crate::error::{Error, Result};
+use crate::kinematics::{JointKind, JointVector, Pose};
+use crate::robot::Robot;
+
+/// Golden-section steps when refining the free parameter of a degenerate family: they shrink
+/// the bracket of two sample spacings (10°) below 1e-10 rad.
+const REFINE_STEPS: usize = 56;
+
+/// Which solution to take.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolutionChoice {
+    /// The one with the highest manipulability.
+    MaxManipulability,
+    /// The one nearest (Euclidean distance over the joints, rad / length unit) to this joint
+    /// vector (padded).
+    NearestTo(JointVector),
+}
+
+/// The closed-form solution of `pose` at `tilt` (rad) that `choice` prefers among those that
+/// fit `robot`'s joint limits, revolute angles shifted by multiples of 2π to fit (toward the
+/// `NearestTo` target, when given).
+///
+/// For a degenerate pose the samples of the family are compared and the best one's free table
+/// angle is then refined by golden-section search between its neighbouring samples.
+///
+/// Fails with [`Error::ClosedFormNotApplicable`] for a chain of another structure,
+/// [`Error::Unreachable`] (in the robot's unit) when the pose is out of reach, and
+/// [`Error::NoSolutionWithinLimits`] when no solution fits the limits.
+pub fn choose_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &SolutionChoice) -> Result<JointVector> {
+    let solver = ClosedForm::new(&robot.chain)?.with_metrics(Metrics::Manipulability);
+    let solutions = solver.solve(pose, tilt).map_err(|error| match error {
+        Error::Unreachable(miss) => Error::Unreachable(miss.with_unit(robot.length_unit)),
+        other => other,
+    })?;
+    let judge = Judge { robot, choice };
+    let mut closest_miss: Option<LimitMiss> = None;
+    let mut best: Option<(f64, JointVector, &IkSolution)> = None;
+    for solution in solutions.solutions() {
+        match judge.score(solution) {
+            Ok((score, q)) => {
+                if best.is_none_or(|(b, _, _)| score < b) {
+                    best = Some((score, q, solution));
+                }
+            }
+            Err(miss) => {
+                if closest_miss.is_none_or(|c| miss.excess < c.excess) {
+                    closest_miss = Some(miss);
+                }
+            }
+        }
+    }
+    let Some((score, q, solution)) = best else {
+        return Err(no_solution(robot, &solutions, closest_miss));
+    };
+    if solutions.free_joint() != Some(0) {
+        return Ok(q);
+    }
+    let refined = judge.refine_table_angle(&solver, pose, tilt, solution);
+    Ok(match refined {
+        Some((refined_score, refined_q)) if refined_score < score => refined_q,
+        _ => q,
+    })
+}
+
+/// Scores solutions by the choice; lower is better.
+struct Judge<'a> {
+    robot: &'a Robot,
+    choice: &'a SolutionChoice,
+}
+
+impl Judge<'_> {
+    /// The score of `solution` fitted into the limits, or how it misses them.
+    fn score(&self, solution: &IkSolution) -> Result<(f64, JointVector), LimitMiss> {
+        let n = self.robot.dof();
+        match self.choice {
+            SolutionChoice::MaxManipulability => {
+                let q = fit_to_limits(self.robot, &solution.q, &solution.q)?;
+                Ok((-solution.manipulability, q))
+            }
+            SolutionChoice::NearestTo(target) => {
+                let q = fit_to_limits(self.robot, &solution.q, target)?;
+                let distance = (q - target).rows(0, n).norm();
+                Ok((distance, q))
+            }
+        }
+    }
+
+    /// Golden-section search of the table angle within one sample spacing either side of
+    /// `start`, following `start`'s waist and elbow branch.
+    fn refine_table_angle(&self, solver: &ClosedForm, pose: &Pose, tilt: f64, start: &IkSolution) -> Option<(f64, JointVector)> {
+        let spacing = std::f64::consts::TAU / super::FAMILY_SAMPLES as f64;
+        let mut buffer = IkSolutions::new();
+        let mut evaluate = |q1: f64| -> Option<(f64, JointVector)> {
+            solver.solve_with_table_angle(pose, tilt, q1, &mut buffer).ok()?;
+            let solution = buffer.solutions().iter().find(|s| {
+                s.branch.waist == start.branch.waist && s.branch.elbow == start.branch.elbow
+            })?;
+            self.score(solution).ok()
+        };
+        let value = |result: &Option<(f64, JointVector)>| result.as_ref().map_or(f64::INFINITY, |r| r.0);
+        let ratio = (5.0_f64.sqrt() - 1.0) / 2.0;
+        let (mut low, mut high) = (start.q[0] - spacing, start.q[0] + spacing);
+        let mut left = high - ratio * (high - low);
+        let mut right = low + ratio * (high - low);
+        let (mut at_left, mut at_right) = (evaluate(left), evaluate(right));
+        for _ in 0..REFINE_STEPS {
+            if value(&at_left) <= value(&at_right) {
+                (high, right, at_right) = (right, left, at_left);
+                left = high - ratio * (high - low);
+                at_left = evaluate(left);
+            } else {
+                (low, left, at_left) = (left, right, at_right);
+                right = low + ratio * (high - low);
+                at_right = evaluate(right);
+            }
+        }
+        if value(&at_left) <= value(&at_right) { at_left } else { at_right }
+    }
+}
+
+/// The error for solutions none of which fits the limits.
+fn no_solution(robot: &Robot, solutions: &IkSolutions, closest: Option<LimitMiss>) -> Error {
+    let Some(miss) = closest else {
+        return Error::InvalidInput {
+            what: String::from("inverse kinematics"),
+            reason: format!(
+                "no branch passed the forward-kinematics check ({} rejected as inaccurate)",
+                solutions.rejected()
+            ),
+        };
+    };
+    let joint = &robot.joints[miss.joint];
+    let amount = match joint.kind {
+        JointKind::Revolute => format!("{:.3} deg", miss.excess.to_degrees()),
+        JointKind::Prismatic => format!("{:.4} {}", miss.excess, robot.length_unit),
+    };
+    Error::NoSolutionWithinLimits {
+        solutions: solutions.solutions().len(),
+        closest: format!("the limits of `{}` by {amount}", joint.name),
+    }
+}
