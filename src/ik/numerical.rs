@@ -35,12 +35,12 @@ pub struct NumericalIkSettings {
 impl Default for NumericalIkSettings {
     fn default() -> Self {
         Self {
-            seeds: 8,
+            seeds: 16,
             random_seed: 0x5eed,
             max_iterations: 100,
             position_tolerance: 1e-10,
             orientation_tolerance: 1e-10,
-            initial_damping: 1e-2,
+            initial_damping: 1e-1,
         }
     }
 }
@@ -135,6 +135,11 @@ fn same_configuration(chain: &Chain, a: &JointVector, b: &JointVector) -> bool {
     })
 }
 
+/// Every this many steps a start must have cut its squared error by [`STALL_RATIO`], or it is
+/// abandoned.
+const STALL_WINDOW: usize = 10;
+const STALL_RATIO: f64 = 0.5;
+
 /// Smallest and largest damping; beyond the largest a start has stopped improving.
 const MIN_DAMPING: f64 = 1e-12;
 const MAX_DAMPING: f64 = 1e8;
@@ -189,10 +194,18 @@ impl<'a> Solver<'a> {
         let mut q = self.bounds.clamp(start);
         let (mut error, mut frames) = self.error(&q);
         let mut damping = self.settings.initial_damping;
+        let mut cost_a_window_ago = f64::INFINITY;
         for iteration in 0..self.settings.max_iterations {
             let outcome = self.outcome(q, &error, iteration);
             if outcome.converged() {
                 return outcome;
+            }
+            if iteration % STALL_WINDOW == 0 {
+                // A start caught in a local minimum creeps; another start is cheaper.
+                if error.norm_squared() > STALL_RATIO * cost_a_window_ago {
+                    return outcome;
+                }
+                cost_a_window_ago = error.norm_squared();
             }
             let mut jacobian = jacobian(self.chain, &frames);
             for row in 0..3 {
