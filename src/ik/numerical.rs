@@ -140,6 +140,7 @@ fn same_configuration(chain: &Chain, a: &JointVector, b: &JointVector) -> bool {
 const STALL_WINDOW: usize = 10;
 const STALL_RATIO: f64 = 0.5;
 
+
 /// Smallest and largest damping; beyond the largest a start has stopped improving.
 const MIN_DAMPING: f64 = 1e-12;
 const MAX_DAMPING: f64 = 1e8;
@@ -226,7 +227,7 @@ impl<'a> Solver<'a> {
                 let (trial_error, trial_frames) = self.error(&trial);
                 if trial_error.norm_squared() < cost {
                     (q, error, frames) = (trial, trial_error, trial_frames);
-                    damping = (damping / 3.0).max(MIN_DAMPING);
+                    damping = (damping / 10.0).max(MIN_DAMPING);
                     improved = true;
                     break;
                 }
