@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use rp_planner::ik::{
-    ClosedForm, IkSolutions, JointBounds, NumericalIkSettings, TILT_JOINT, fit_to_limits, numerical_ik,
+    ClosedForm, IkSolutions, JointBounds, NumericalIkSettings, fit_to_limits, numerical_ik,
     numerical_ik_solutions,
 };
 use rp_planner::{Configuration, Error, JointKind, JointVector, Pose, Robot};
@@ -202,7 +202,7 @@ fn numerical_report(robot: &Robot, pose: &Pose, tilt: f64) -> anyhow::Result<IkR
         .iter()
         .enumerate()
         .filter(|(_, j)| j.positioner)
-        .nth(TILT_JOINT)
+        .nth(1)
         .map(|(i, _)| i)
         .with_context(|| format!("--tilt: the robot `{}` has no second positioner joint to tilt", robot.name))?;
     let bounds = JointBounds::from_robot(robot).with_fixed(tilt_joint, tilt);

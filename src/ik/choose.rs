@@ -25,8 +25,9 @@ pub enum SolutionChoice {
 /// fit `robot`'s joint limits, revolute angles shifted by multiples of 2π to fit (toward the
 /// `NearestTo` target, when given).
 ///
-/// For a degenerate pose the samples of the family are compared and the best one's free table
-/// angle is then refined by golden-section search between its neighbouring samples.
+/// For a degenerate pose the samples of the family are compared and, for a family in the table
+/// angle, the best one's table angle is then refined by golden-section search between its
+/// neighbouring samples (a family in the waist angle is only sampled).
 ///
 /// Fails with [`Error::ClosedFormNotApplicable`] for a chain of another structure,
 /// [`Error::Unreachable`] (in the robot's unit) when the pose is out of reach, and

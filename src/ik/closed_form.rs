@@ -170,7 +170,7 @@ impl ClosedForm {
     /// solved branch failed the forward-kinematics check ([`IkSolutions::rejected`]).
     pub fn solve_into(&self, pose: &Pose, tilt: f64, out: &mut IkSolutions) -> Result<()> {
         out.clear();
-        let mut closest = None;
+        let mut search = Search { pose, tilt, out, closest: None };
         let fixed = self.table_fixed * self.chain.rows()[TILT_JOINT].transform(tilt);
         let n = fixed.rotation * Vector3::z();
         let k = fixed.translation.vector.cross(&n);
@@ -182,10 +182,10 @@ impl ClosedForm {
         let r = big_a.hypot(big_b);
         let zero = DEGENERACY_TOLERANCE * self.scale;
         if r <= zero && big_k.abs() <= zero {
-            out.set_free_joint(0);
+            search.out.set_free_joint(0);
             for i in 0..FAMILY_SAMPLES {
                 let q1 = -PI + i as f64 * TAU / FAMILY_SAMPLES as f64;
-                self.solve_table_angle(pose, tilt, q1, TableRoot::Free, out, &mut closest);
+                self.solve_table_angle(&mut search, q1, TableRoot::Free);
             }
         } else {
             let excess = big_k.abs() - r;
@@ -199,16 +199,12 @@ impl ClosedForm {
             let phi = big_b.atan2(big_a);
             let delta = (big_k / r).clamp(-1.0, 1.0).acos();
             let offset = self.chain.rows()[0].theta_offset;
-            self.solve_table_angle(pose, tilt, phi + delta - offset, TableRoot::Plus, out, &mut closest);
+            self.solve_table_angle(&mut search, phi + delta - offset, TableRoot::Plus);
             if delta > TANGENT_TOLERANCE && PI - delta > TANGENT_TOLERANCE {
-                self.solve_table_angle(pose, tilt, phi - delta - offset, TableRoot::Minus, out, &mut closest);
+                self.solve_table_angle(&mut search, phi - delta - offset, TableRoot::Minus);
             }
         }
-        out.sort_by_manipulability();
-        match closest {
-            Some(miss) if out.is_empty() && out.rejected() == 0 => Err(Error::Unreachable(miss)),
-            _ => Ok(()),
-        }
+        search.finish()
     }
 
     /// Every solution of `pose` at `tilt` with the table angle `q1` given too (rad), best
@@ -218,69 +214,46 @@ impl ClosedForm {
     /// cannot reach at all.
     pub fn solve_with_table_angle(&self, pose: &Pose, tilt: f64, q1: f64, out: &mut IkSolutions) -> Result<()> {
         out.clear();
-        let mut closest = None;
-        self.solve_table_angle(pose, tilt, q1, TableRoot::Free, out, &mut closest);
-        out.sort_by_manipulability();
-        match closest {
-            Some(miss) if out.is_empty() && out.rejected() == 0 => Err(Error::Unreachable(miss)),
-            _ => Ok(()),
-        }
+        let mut search = Search { pose, tilt, out, closest: None };
+        self.solve_table_angle(&mut search, q1, TableRoot::Free);
+        search.finish()
     }
 
     /// Steps 2–5 for one table angle `q1` (rad).
-    fn solve_table_angle(
-        &self,
-        pose: &Pose,
-        tilt: f64,
-        q1: f64,
-        table: TableRoot,
-        out: &mut IkSolutions,
-        closest: &mut Option<OutOfReach>,
-    ) {
+    fn solve_table_angle(&self, search: &mut Search<'_>, q1: f64, table: TableRoot) {
         let rows = self.chain.rows();
-        let base = rows[0].transform(q1) * rows[TILT_JOINT].transform(tilt);
-        let point = base.inverse_transform_point(&pose.position.into());
-        let approach = base.rotation.inverse() * pose.approach();
+        let base = rows[0].transform(q1) * rows[TILT_JOINT].transform(search.tilt);
+        let point = base.inverse_transform_point(&search.pose.position.into());
+        let approach = base.rotation.inverse() * search.pose.approach();
         let offset = rows[2].theta_offset;
         let along_point = point.x.hypot(point.y) > DIRECTION_TOLERANCE * self.scale;
         let along_approach = approach.x.hypot(approach.y) > DIRECTION_TOLERANCE;
-        let joints = JointsSoFar { q1, tilt };
         if along_point || along_approach {
             let theta3 = if along_point { point.y.atan2(point.x) } else { approach.y.atan2(approach.x) };
             for (theta, waist) in [(theta3, WaistBranch::Facing), (theta3 + PI, WaistBranch::Over)] {
-                let branch = BranchSoFar { table, waist };
-                self.solve_waist_angle(pose, &base, joints, theta - offset, branch, out, closest);
+                self.solve_waist_angle(search, &base, [q1, theta - offset], BranchSoFar { table, waist });
             }
             return;
         }
         // The tool point is on the waist axis and the approach along it: any waist angle works.
-        let samples = if out.free_joint() == Some(0) {
+        let samples = if search.out.free_joint() == Some(0) {
             // Already sampling the table angle; one waist angle per sample keeps the family 1-D.
             1
         } else {
-            out.set_free_joint(2);
+            search.out.set_free_joint(2);
             FAMILY_SAMPLES
         };
         for i in 0..samples {
             let q3 = -PI + i as f64 * TAU / FAMILY_SAMPLES as f64;
-            let branch = BranchSoFar { table, waist: WaistBranch::Free };
-            self.solve_waist_angle(pose, &base, joints, q3, branch, out, closest);
+            self.solve_waist_angle(search, &base, [q1, q3], BranchSoFar { table, waist: WaistBranch::Free });
         }
     }
 
-    /// Steps 3–5 for one waist angle `q3` (rad), both elbow branches.
-    #[allow(clippy::too_many_arguments)]
-    fn solve_waist_angle(
-        &self,
-        pose: &Pose,
-        base: &IsometryMatrix3<f64>,
-        joints: JointsSoFar,
-        q3: f64,
-        branch: BranchSoFar,
-        out: &mut IkSolutions,
-        closest: &mut Option<OutOfReach>,
-    ) {
+    /// Steps 3–5 for the table and waist angles `[q1, q3]` (rad), both elbow branches; `base` is
+    /// frame 2 at `q1` and the tilt.
+    fn solve_waist_angle(&self, search: &mut Search<'_>, base: &IsometryMatrix3<f64>, [q1, q3]: [f64; 2], branch: BranchSoFar) {
         let rows = self.chain.rows();
+        let pose = search.pose;
         let waist = base * rows[2].transform(q3);
         let point = waist.inverse_transform_point(&pose.position.into()).coords;
         let approach = waist.rotation.inverse() * pose.approach();
@@ -300,8 +273,8 @@ impl ClosedForm {
             } else {
                 OutOfReach { failure: ReachFailure::InsideReach, distance: inner - reach, unit: None }
             };
-            if closest.is_none_or(|c| miss.distance < c.distance) {
-                *closest = Some(miss);
+            if search.closest.is_none_or(|c| miss.distance < c.distance) {
+                search.closest = Some(miss);
             }
             return;
         }
@@ -317,14 +290,14 @@ impl ClosedForm {
             let theta4 = y.atan2(x) - (a5 * s5).atan2(a4 + a5 * c5);
             let theta6 = theta456 - theta4 - theta5;
             let mut q = JointVector::zeros();
-            let angles = [joints.q1, joints.tilt, q3, theta4, theta5, theta6, theta7];
+            let angles = [q1, search.tilt, q3, theta4, theta5, theta6, theta7];
             for (i, (value, row)) in angles.iter().zip(rows).enumerate() {
                 // q1, the tilt and q3 are joint values already; the rest are DH angles.
                 let offset = if i < 3 { 0.0 } else { row.theta_offset };
                 q[i] = wrap_angle(value - offset);
             }
             let full = Branch { table: branch.table, waist: branch.waist, elbow };
-            self.verify_and_push(pose, q, full, out);
+            self.verify_and_push(pose, q, full, search.out);
         }
     }
 
@@ -353,11 +326,23 @@ impl ClosedForm {
     }
 }
 
-/// The joints fixed before the waist: the table angle and the tilt (rad).
-#[derive(Debug, Clone, Copy)]
-struct JointsSoFar {
-    q1: f64,
+/// One solve in progress: the target, the solutions so far, and the closest miss.
+struct Search<'a> {
+    pose: &'a Pose,
     tilt: f64,
+    out: &'a mut IkSolutions,
+    closest: Option<OutOfReach>,
+}
+
+impl Search<'_> {
+    /// Orders the solutions; an error when no branch reached the pose.
+    fn finish(self) -> Result<()> {
+        self.out.sort_by_manipulability();
+        match self.closest {
+            Some(miss) if self.out.is_empty() && self.out.rejected() == 0 => Err(Error::Unreachable(miss)),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// The table root and waist branch chosen before the elbow.
