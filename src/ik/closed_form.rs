@@ -35,7 +35,7 @@ use nalgebra::{IsometryMatrix3, Vector3};
 
 use super::reach::{OutOfReach, ReachFailure};
 use super::solution::{Branch, ElbowBranch, IkSolution, IkSolutions, TableRoot, WaistBranch};
-use super::{ORIENTATION_TOLERANCE, POSITION_TOLERANCE, pose_error, wrap_angle};
+use super::{ORIENTATION_TOLERANCE, POSITION_TOLERANCE, length_scale, pose_error, wrap_angle};
 use crate::error::{Error, Result};
 use crate::kinematics::{Chain, Configuration, DhRow, JointKind, JointVector, Pose, manipulability, singular_values};
 
@@ -113,7 +113,7 @@ impl ClosedForm {
         if let Some(i) = rows.iter().position(|r| r.kind != JointKind::Revolute) {
             return Err(fail(format!("joint {} is prismatic, all seven must be revolute", i + 1)));
         }
-        let scale = rows.iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(1.0);
+        let scale = length_scale(chain);
         let zero_length = |value: f64| value.abs() <= STRUCTURE_TOLERANCE * scale;
         let zero_twist = |row: &DhRow| wrap_angle(row.alpha).abs() <= STRUCTURE_TOLERANCE;
         let right_twist = |row: &DhRow| row.alpha.cos().abs() <= STRUCTURE_TOLERANCE;

@@ -48,6 +48,12 @@ pub fn pose_error(reached: &Frame, target: &Pose) -> (f64, f64) {
     (position, orientation)
 }
 
+/// The length that sets a chain's scale: the sum of |a| and |d| over its rows (length unit), at
+/// least 1 (the same as [`crate::Robot::length_scale`]).
+pub(crate) fn length_scale(chain: &crate::kinematics::Chain) -> f64 {
+    chain.rows().iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(1.0)
+}
+
 /// `angle` (rad) wrapped into `(−π, π]`.
 pub fn wrap_angle(angle: f64) -> f64 {
     let wrapped = angle - TAU * (angle / TAU).round();

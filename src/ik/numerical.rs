@@ -5,14 +5,16 @@
 //! weighted by `w = 1 / length scale` so that both halves are dimensionless. A step solves
 //! `(J_w J_wᵀ + λ I) y = e`, `Δq = J_wᵀ y` (`J_w` the weighted Jacobian with the columns of fixed
 //! joints zeroed), projects `q + Δq` onto the bounds, and is kept only when `|e|` decreases;
-//! `λ` shrinks after a kept step and grows after a rejected one.
+//! `λ` shrinks after a kept step and grows after a rejected one. A start whose squared error
+//! has not halved within ten steps is caught in a local minimum (or creeping along a
+//! singularity) and is abandoned for the next.
 
 use std::f64::consts::PI;
 
 use nalgebra::{Matrix6, Vector6};
 
 use super::limits::JointBounds;
-use super::wrap_angle;
+use super::{length_scale, wrap_angle};
 use crate::kinematics::{Chain, Frames, JointKind, JointVector, Pose, forward_kinematics, jacobian, rotation_vector};
 
 /// Settings of [`numerical_ik`], each with a default.
@@ -156,8 +158,7 @@ struct Solver<'a> {
 
 impl<'a> Solver<'a> {
     fn new(chain: &'a Chain, bounds: &'a JointBounds, pose: &'a Pose, settings: &'a NumericalIkSettings) -> Self {
-        let scale = chain.rows().iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(1.0);
-        Self { chain, bounds, pose, settings, position_weight: 1.0 / scale }
+        Self { chain, bounds, pose, settings, position_weight: 1.0 / length_scale(chain) }
     }
 
     /// The weighted error 6-vector at `q`, and the frames it came from.
@@ -262,7 +263,7 @@ impl<'a> Starts<'a> {
         if let Some(given) = self.given.take() {
             return given;
         }
-        let scale = self.chain.rows().iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(1.0);
+        let scale = length_scale(self.chain);
         let mut q = JointVector::zeros();
         for (i, row) in self.chain.rows().iter().enumerate() {
             let (lo, hi) = (self.bounds.lower[i], self.bounds.upper[i]);
