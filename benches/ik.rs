@@ -3,8 +3,15 @@
 //! solver with the tilt fixed, from random starts and from a nearby start.
 //!
 //! Each closed-form and numerical figure is per pose, cycling over 64 poses from seeded random
-//! configurations within the limits. Log (median, `cargo bench --bench ik`):
-//! - (figures in results/benchmarks.md and the issue-3 report)
+//! configurations within the limits (about 6 solutions per pose). Log (median,
+//! `cargo bench --bench ik`):
+//! - 2026-12-13, shared 2-core Xeon VM, load average about 4 (figures inflated accordingly; the
+//!   kinematics bench's `fk_jacobian` read 227 ns in the same session):
+//!   closed_form_w_and_sigma_min 25.1 µs, closed_form_w_only 4.96 µs,
+//!   closed_form_degenerate_family_w_only (example-1 start, 236 samples) 151 µs,
+//!   numerical_random_starts 32.2 µs, numerical_from_a_start_0.05_rad_away 5.56 µs.
+//!   σ_min costs one singular value decomposition of the Jacobian (about 3 µs) per solution, hence
+//!   `Metrics::Manipulability` for bulk use.
 
 use std::hint::black_box;
 
