@@ -204,7 +204,7 @@ fn numerical_report(robot: &Robot, pose: &Pose, tilt: f64) -> anyhow::Result<IkR
         .filter(|(_, j)| j.positioner)
         .nth(1)
         .map(|(i, _)| i)
-        .with_context(|| format!("--tilt: the robot `{}` has no second positioner joint to tilt", robot.name))?;
+        .with_context(|| format!("--tilt: the robot `{}` has no second positioner joint to tilt", robot.name.escape_debug()))?;
     let bounds = JointBounds::from_robot(robot).with_fixed(tilt_joint, tilt);
     let settings = NumericalIkSettings { seeds: 24, ..NumericalIkSettings::default() };
     let found = numerical_ik_solutions(&robot.chain, &bounds, pose, &settings);

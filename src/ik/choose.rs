@@ -142,6 +142,6 @@ fn no_solution(robot: &Robot, solutions: &IkSolutions, closest: Option<LimitMiss
     };
     Error::NoSolutionWithinLimits {
         solutions: solutions.solutions().len(),
-        closest: format!("the limits of `{}` by {amount}", joint.name),
+        closest: format!("the limits of `{}` by {amount}", joint.name.escape_debug()),
     }
 }

@@ -104,7 +104,7 @@ impl StartSpec {
                 "start.tilt",
                 format!(
                     "{tilt_deg} deg is outside the limits of `{}` [{}, {}] deg",
-                    joint.name,
+                    joint.name.escape_debug(),
                     joint.limits.min.to_degrees(),
                     joint.limits.max.to_degrees()
                 ),
@@ -164,7 +164,7 @@ fn check_limits(check: Checker<'_>, robot: &Robot, values: &[f64], q: &JointVect
                 format!(
                     "{} {unit} is outside the limits of `{}` [{}, {}] {unit}",
                     values[i],
-                    joint.name,
+                    joint.name.escape_debug(),
                     limits.min * scale,
                     limits.max * scale
                 ),

@@ -1,0 +1,324 @@
+//! Time scaling: the joint path of the raw trajectory, traversed at a speed `ṡ(t)` chosen by a
+//! one-dimensional Ruckig profile (see the module documentation of [`super`]).
+
+use ruckig::{InputParameter, OutputParameter, Ruckig};
+
+use super::path::{IntervalBounds, JointSpline};
+use super::{
+    DerivativeLimits, LimitKind, RuckigProgress, SmoothedSample, Smoother, SmoothingFailure, SmoothingStep,
+    at_rest, ruckig_error, ruckig_outcome,
+};
+use crate::error::{Error, Result};
+use crate::kinematics::JointVector;
+
+/// Shares of each joint limit given to the terms of `q̇`, `q̈`, `q⃛` (see the module docs).
+#[derive(Debug, Clone, Copy)]
+struct Budget {
+    velocity: f64,
+    path_acceleration: f64,
+    parameter_acceleration: f64,
+    path_jerk: f64,
+    cross_jerk: f64,
+    parameter_jerk: f64,
+}
+
+impl Budget {
+    const FIRST: Self = Self {
+        velocity: 0.95,
+        path_acceleration: 0.6,
+        parameter_acceleration: 0.3,
+        path_jerk: 0.4,
+        cross_jerk: 0.2,
+        parameter_jerk: 0.3,
+    };
+
+    fn scaled(self, factor: f64) -> Self {
+        Self {
+            velocity: self.velocity * factor,
+            path_acceleration: self.path_acceleration * factor,
+            parameter_acceleration: self.parameter_acceleration * factor,
+            path_jerk: self.path_jerk * factor,
+            cross_jerk: self.cross_jerk * factor,
+            parameter_jerk: self.parameter_jerk * factor,
+        }
+    }
+}
+
+/// How many budgets are tried, and by how much each is smaller than the one before.
+const MAX_ATTEMPTS: usize = 5;
+const BUDGET_SHRINK: f64 = 0.7;
+
+/// The smallest bound on `s̈` an interval gets, as a fraction of the global one. Lower bounds
+/// let a sharp interval keep a higher cap but make every approach to it brake gently; 0.25 gave
+/// the shortest durations over the test cases (0, 0.1, 0.25, 0.5 and 1 were tried).
+const ACCELERATION_FLOOR: f64 = 0.25;
+
+/// Bounds on `s̈` (1/s) and `s⃛` (1/s²) when the raw trajectory does not move at all.
+const STILL_PARAMETER_ACCELERATION: f64 = 1e3;
+const STILL_PARAMETER_JERK: f64 = 1e5;
+
+/// Relative tolerance of the final limit check (rounding in the spline and in Ruckig).
+const CHECK_TOLERANCE: f64 = 1e-9;
+
+/// What the 1-D profile must respect on each raw interval: a speed cap and a bound on the
+/// parameter's acceleration; and one bound on its jerk.
+struct SpeedLimits {
+    caps: Vec<f64>,
+    accelerations: Vec<f64>,
+    largest_acceleration: f64,
+    smallest_acceleration: f64,
+    jerk: f64,
+}
+
+impl SpeedLimits {
+    /// The tightest cap and acceleration bound over intervals `first..=last`.
+    fn over(&self, first: usize, last: usize) -> (f64, f64) {
+        let tightest = |values: &[f64]| values[first..=last].iter().copied().fold(f64::INFINITY, f64::min);
+        (tightest(&self.caps), tightest(&self.accelerations))
+    }
+}
+
+fn speed_limits(
+    bounds: &[IntervalBounds],
+    limits: &DerivativeLimits,
+    dof: usize,
+    budget: Budget,
+) -> SpeedLimits {
+    let peak_rate = bounds.iter().fold(JointVector::zeros(), |peak, b| peak.sup(&b.first));
+    let mut acceleration = STILL_PARAMETER_ACCELERATION;
+    let mut jerk = STILL_PARAMETER_JERK;
+    for j in (0..dof).filter(|&j| peak_rate[j] > 0.0) {
+        acceleration =
+            acceleration.min(budget.parameter_acceleration * limits.acceleration[j] / peak_rate[j]);
+        jerk = jerk.min(budget.parameter_jerk * limits.jerk[j] / peak_rate[j]);
+    }
+    let mut caps = Vec::with_capacity(bounds.len());
+    let mut accelerations = Vec::with_capacity(bounds.len());
+    for b in bounds {
+        let mut cap = interval_cap(b, limits, dof, budget);
+        // The cross term 3 |P''| ṡ |s̈| of the jerk gets its own share on each interval ...
+        let local = (0..dof)
+            .filter(|&j| b.second[j] > 0.0)
+            .map(|j| budget.cross_jerk * limits.jerk[j] / (3.0 * b.second[j] * cap))
+            .fold(acceleration, f64::min);
+        // ... but no less than a fraction of the global bound, paid for by a lower cap.
+        let parameter_acceleration = local.max(ACCELERATION_FLOOR * acceleration);
+        if parameter_acceleration > local {
+            cap = jerk_limited_cap(b, limits, dof, budget, cap, parameter_acceleration);
+        }
+        caps.push(cap);
+        accelerations.push(parameter_acceleration);
+    }
+    let smallest_acceleration = accelerations.iter().copied().fold(acceleration, f64::min);
+    SpeedLimits { caps, accelerations, largest_acceleration: acceleration, smallest_acceleration, jerk }
+}
+
+/// The largest `ṡ ≤ 1` on one interval for which `|P'| ṡ`, `|P''| ṡ²` and `|P'''| ṡ³` stay
+/// within their shares of the limits.
+fn interval_cap(bounds: &IntervalBounds, limits: &DerivativeLimits, dof: usize, budget: Budget) -> f64 {
+    let mut cap = 1.0_f64;
+    for j in 0..dof {
+        if bounds.first[j] > 0.0 {
+            cap = cap.min(budget.velocity * limits.velocity[j] / bounds.first[j]);
+        }
+        if bounds.second[j] > 0.0 {
+            cap = cap.min((budget.path_acceleration * limits.acceleration[j] / bounds.second[j]).sqrt());
+        }
+        if bounds.third[j] > 0.0 {
+            cap = cap.min((budget.path_jerk * limits.jerk[j] / bounds.third[j]).cbrt());
+        }
+    }
+    cap
+}
+
+/// The largest `ṡ ≤ cap` for which `|P'''| ṡ³ + 3 |P''| ṡ s̈_max` stays within the path and
+/// cross shares of the jerk limit of every joint.
+fn jerk_limited_cap(
+    bounds: &IntervalBounds,
+    limits: &DerivativeLimits,
+    dof: usize,
+    budget: Budget,
+    cap: f64,
+    parameter_acceleration: f64,
+) -> f64 {
+    let mut cap = cap;
+    for j in 0..dof {
+        let allowed = (budget.path_jerk + budget.cross_jerk) * limits.jerk[j];
+        let jerk = |c: f64| bounds.third[j] * c * c * c + 3.0 * bounds.second[j] * parameter_acceleration * c;
+        if jerk(cap) > allowed {
+            // The jerk grows monotonically with the speed: bisect for where it meets its share.
+            let (mut low, mut high) = (0.0, cap);
+            for _ in 0..60 {
+                let mid = 0.5 * (low + high);
+                if jerk(mid) > allowed {
+                    high = mid;
+                } else {
+                    low = mid;
+                }
+            }
+            cap = low;
+        }
+    }
+    cap
+}
+
+/// A conservative bound on the distance (in `s`, s) needed to stop from speed `speed` and
+/// acceleration `acceleration` with `|s̈| ≤ max_acceleration`, `|s⃛| ≤ max_jerk`: first bring the
+/// acceleration to zero, then brake from the speed reached, all at no more than that speed.
+fn braking_distance(speed: f64, acceleration: f64, max_acceleration: f64, max_jerk: f64) -> f64 {
+    let speed = speed.max(0.0);
+    let acceleration = acceleration.max(0.0);
+    let settle_time = acceleration / max_jerk;
+    let peak = speed + acceleration * acceleration / (2.0 * max_jerk);
+    let stop_time = if peak >= max_acceleration * max_acceleration / max_jerk {
+        peak / max_acceleration + max_acceleration / max_jerk
+    } else {
+        2.0 * (peak / max_jerk).sqrt()
+    };
+    peak * (settle_time + stop_time)
+}
+
+/// The sample of the path at parameter state `(s, ṡ, s̈)`.
+fn path_sample(spline: &JointSpline, t: f64, s: f64, speed: f64, acceleration: f64) -> SmoothedSample {
+    let point = spline.evaluate(s);
+    SmoothedSample {
+        t,
+        path_time: s.clamp(0.0, spline.duration()),
+        q: point.position,
+        qd: point.first * speed,
+        qdd: point.second * (speed * speed) + point.first * acceleration,
+    }
+}
+
+/// Runs the 1-D profile from `s = 0` to `s = T` at rest, sampling the path every output period.
+fn follow_profile(
+    smoother: &Smoother,
+    spline: &JointSpline,
+    speed: &SpeedLimits,
+    shortest_duration: f64,
+) -> Result<Vec<SmoothedSample>> {
+    let period = smoother.settings.output_period;
+    let mut ruckig = Ruckig::new_direct(1, period);
+    let mut input = InputParameter::new(1);
+    let mut output = OutputParameter::new_direct(1);
+    input.target_position[0] = spline.duration();
+    input.max_jerk[0] = speed.jerk;
+
+    let first = spline.evaluate(0.0).position;
+    let mut samples = Vec::with_capacity((shortest_duration / period) as usize + 2);
+    samples.push(at_rest(0.0, 0.0, &first, smoother.dof));
+    // The farthest intervals whose speed cap and acceleration bound the profile has been told
+    // about; they only grow, so a bound once seen stays in force until the path has passed it
+    // and the profile cannot chatter.
+    let mut speed_horizon = 0;
+    let mut acceleration_horizon = 0;
+    for i in 1.. {
+        let (s, ds, dds) =
+            (input.current_position[0], input.current_velocity[0], input.current_acceleration[0]);
+        let (current, _) = spline.locate(s);
+        let margin = 2.0 * ds.max(0.0) * period;
+        // Braking for a cap must be planned with the smallest acceleration bound met on the way
+        // to it. Start from the reach with the smallest bound anywhere and shrink the window
+        // while the bounds inside it allow a shorter stop: every interval that a stop with the
+        // bounds before it could reach stays inside.
+        let mut far =
+            spline.locate(s + braking_distance(ds, dds, speed.smallest_acceleration, speed.jerk) + margin).0;
+        loop {
+            let (_, acceleration) = speed.over(current, far);
+            let shorter = spline.locate(s + braking_distance(ds, dds, acceleration, speed.jerk) + margin).0;
+            if shorter >= far {
+                break;
+            }
+            far = shorter;
+        }
+        speed_horizon = speed_horizon.max(far);
+        // An acceleration bound only needs to be in force by the time |s̈| can have come down
+        // to it, which is much nearer.
+        let settle = ds.max(0.0) * speed.largest_acceleration / speed.jerk + margin;
+        acceleration_horizon = acceleration_horizon.max(spline.locate(s + settle).0);
+        input.max_velocity[0] = speed.over(current, speed_horizon).0;
+        input.max_acceleration[0] = speed.over(current, acceleration_horizon).1;
+
+        let progress =
+            ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
+        let t = smoother.sample_time(i)?;
+        input.current_position.copy_from_slice(&output.new_position);
+        input.current_velocity.copy_from_slice(&output.new_velocity);
+        input.current_acceleration.copy_from_slice(&output.new_acceleration);
+        samples.push(path_sample(
+            spline,
+            t,
+            output.new_position[0],
+            output.new_velocity[0],
+            output.new_acceleration[0],
+        ));
+        if progress == RuckigProgress::Finished {
+            break;
+        }
+    }
+    Ok(samples)
+}
+
+/// The first sample (and joint) at which the smoothed trajectory exceeds a limit, judged by the
+/// rates and accelerations at the samples and the mean jerk between consecutive samples.
+fn first_violation(
+    samples: &[SmoothedSample],
+    limits: &DerivativeLimits,
+    dof: usize,
+    period: f64,
+) -> Option<(usize, SmoothingFailure)> {
+    let exceeded = |joint: usize, kind: LimitKind, value: f64, limit: f64| {
+        (value.abs() > limit * (1.0 + CHECK_TOLERANCE)).then_some(SmoothingFailure::LimitExceeded {
+            joint,
+            kind,
+            value,
+            limit,
+        })
+    };
+    for (i, sample) in samples.iter().enumerate() {
+        for j in 0..dof {
+            let jerk = if i > 0 { (sample.qdd[j] - samples[i - 1].qdd[j]) / period } else { 0.0 };
+            let found = exceeded(j, LimitKind::Velocity, sample.qd[j], limits.velocity[j])
+                .or_else(|| exceeded(j, LimitKind::Acceleration, sample.qdd[j], limits.acceleration[j]))
+                .or_else(|| exceeded(j, LimitKind::Jerk, jerk, limits.jerk[j]));
+            if let Some(failure) = found {
+                return Some((i, failure));
+            }
+        }
+    }
+    None
+}
+
+/// Smooths `raw` (at least two samples) by time scaling; returns the samples and the number of
+/// budgets tried.
+pub(super) fn smooth(
+    smoother: &Smoother,
+    raw: &[JointVector],
+    raw_period: f64,
+) -> Result<(Vec<SmoothedSample>, usize)> {
+    let spline = JointSpline::new(raw, smoother.dof, raw_period);
+    let bounds: Vec<IntervalBounds> = (0..spline.intervals()).map(|k| spline.interval_bounds(k)).collect();
+    let mut budget = Budget::FIRST;
+    let mut attempt = 1;
+    loop {
+        let speed = speed_limits(&bounds, &smoother.limits, smoother.dof, budget);
+        // Ruckig checks its 7600 s bound only for two or more joints, so the 1-D profile would
+        // run on; `ṡ ≤ cap` on every interval gives a lower bound of the duration instead.
+        let shortest: f64 = speed.caps.iter().map(|cap| raw_period / cap).sum();
+        if shortest > smoother.settings.max_duration {
+            let reason = SmoothingFailure::TooLong { max_duration: smoother.settings.max_duration };
+            return Err(Error::Smoothing { step: SmoothingStep::Setup, reason });
+        }
+        let samples = follow_profile(smoother, &spline, &speed, shortest)?;
+        match first_violation(&samples, &smoother.limits, smoother.dof, smoother.settings.output_period) {
+            None => return Ok((samples, attempt)),
+            Some((i, reason)) if attempt == MAX_ATTEMPTS => {
+                return Err(Error::Smoothing { step: SmoothingStep::Output(i), reason });
+            }
+            Some(_) => {
+                budget = budget.scaled(BUDGET_SHRINK);
+                attempt += 1;
+            }
+        }
+    }
+}
