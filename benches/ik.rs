@@ -3,19 +3,22 @@
 //! solver with the tilt fixed, from random starts and from a nearby start.
 //!
 //! Each closed-form and numerical figure is per pose, cycling over 64 poses from seeded random
-//! configurations within the limits (about 6 solutions per pose). Log (median,
-//! `cargo bench --bench ik`):
-//! - 2026-12-13, shared 2-core Xeon VM, load average about 4 (figures inflated accordingly; the
-//!   kinematics bench's `fk_jacobian` read 227 ns in the same session):
-//!   closed_form_w_and_sigma_min 25.1 µs, closed_form_w_only 4.96 µs,
-//!   closed_form_degenerate_family_w_only (example-1 start, 236 samples) 151 µs,
-//!   numerical_random_starts 32.2 µs, numerical_from_a_start_0.05_rad_away 5.56 µs.
+//! configurations within the limits (about 6 solutions per pose); the start for the nearby-start
+//! figure is the configuration the pose came from, every joint but the tilt 0.05 rad off.
+//! Log (median, `cargo bench --bench ik`, which also rewrites its section of
+//! `results/benchmarks.md`):
+//! - 2026-12-13, shared 2-core Xeon VM under load (load average about 3):
+//!   closed_form_w_and_sigma_min 18.8 µs, closed_form_w_only 4.78 µs,
+//!   closed_form_degenerate_family_w_only (example-1 start, 236 samples) 146 µs,
+//!   numerical_random_starts 27.6 µs, numerical_from_a_nearby_start 4.79 µs.
 //!   σ_min costs one singular value decomposition of the Jacobian (about 3 µs) per solution, hence
 //!   `Metrics::Manipulability` for bulk use.
 
+mod support;
+
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::Criterion;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rp_planner::ik::{ClosedForm, IkSolutions, JointBounds, Metrics, NumericalIkSettings, TILT_JOINT, numerical_ik};
@@ -74,7 +77,7 @@ fn ik(c: &mut Criterion) {
         })
     });
     let near: Vec<JointVector> = configurations.iter().map(|q| q.map(|v| v + 0.05)).collect();
-    c.bench_function("numerical_from_a_start_0.05_rad_away", |b| {
+    c.bench_function("numerical_from_a_nearby_start", |b| {
         b.iter(|| {
             let k = i % poses.len();
             i += 1;
@@ -85,5 +88,17 @@ fn ik(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, ik);
-criterion_main!(benches);
+const IDS: &[&str] = &[
+    "closed_form_w_and_sigma_min",
+    "closed_form_w_only",
+    "closed_form_degenerate_family_w_only",
+    "numerical_random_starts",
+    "numerical_from_a_nearby_start",
+];
+
+fn main() {
+    let mut criterion = Criterion::default().configure_from_args();
+    ik(&mut criterion);
+    criterion.final_summary();
+    support::record_results("ik", IDS);
+}
