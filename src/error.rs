@@ -89,6 +89,23 @@ pub enum Error {
         closest: String,
     },
 
+    /// A computed value is NaN or infinite; nothing is written for the run.
+    #[error("step {step}: {what} is not finite")]
+    NonFinite {
+        /// The control step at which it happened (0-based).
+        step: usize,
+        /// Which quantity ("qd of joint 3", "manipulability").
+        what: String,
+    },
+
+    /// The QP solver could not be set up (bad settings or data shape); a failed *solve* is a
+    /// step status, not this error.
+    #[error("QP solver setup: {reason}")]
+    SolverSetup {
+        /// The solver's message.
+        reason: String,
+    },
+
     /// Smoothing a raw trajectory failed at a step.
     #[error("smoothing, {step}: {reason}")]
     Smoothing {

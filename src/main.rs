@@ -20,6 +20,8 @@ enum Command {
     Kin(cli::kin::KinArgs),
     /// Inverse kinematics with the positioner tilt fixed: every solution of a tool pose.
     Ik(cli::ik::IkArgs),
+    /// Follow the problem's seam with a controller and write the per-step CSV.
+    Run(cli::run::RunArgs),
 }
 
 fn main() -> ExitCode {
@@ -27,6 +29,7 @@ fn main() -> ExitCode {
     let outcome = match arguments.command {
         Command::Kin(args) => cli::kin::run(&args),
         Command::Ik(args) => cli::ik::run(&args),
+        Command::Run(args) => cli::run::run(&args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
