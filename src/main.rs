@@ -18,6 +18,8 @@ struct Arguments {
 enum Command {
     /// Forward kinematics, Jacobian, manipulability and singularity analysis at a configuration.
     Kin(cli::kin::KinArgs),
+    /// Inverse kinematics with the positioner tilt fixed: every solution of a tool pose.
+    Ik(cli::ik::IkArgs),
     /// Follow the problem's seam with a controller and write the per-step CSV.
     Run(cli::run::RunArgs),
 }
@@ -26,6 +28,7 @@ fn main() -> ExitCode {
     let arguments = Arguments::parse();
     let outcome = match arguments.command {
         Command::Kin(args) => cli::kin::run(&args),
+        Command::Ik(args) => cli::ik::run(&args),
         Command::Run(args) => cli::run::run(&args),
     };
     match outcome {
