@@ -1,4 +1,5 @@
-//! Neither the kinematics nor any controller step touches the heap, the QP solver's own
+//! Neither the kinematics, nor the inverse kinematics once its output buffer exists, nor any
+//! controller step touches the heap, the QP solver's own
 //! internals aside: counted with a global allocator that tallies every allocation made on the
 //! test's thread.
 
@@ -9,7 +10,10 @@ use std::cell::Cell;
 
 use rp_planner::Problem;
 use rp_planner::controller::{ControllerKind, StepInput, build_controller};
-use rp_planner::kinematics::{Configuration, JointVector};
+use nalgebra::Vector3;
+use rp_planner::Pose;
+use rp_planner::ik::{ClosedForm, IkSolutions, JointBounds, NumericalIkSettings, TILT_JOINT, numerical_ik};
+use rp_planner::kinematics::{Configuration, JointVector, forward_kinematics};
 use rp_planner::planner::seam_and_start;
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 
@@ -126,4 +130,38 @@ fn kinematics_jacobian_gradient_and_singular_values_do_not_allocate() {
     let after = allocations();
     assert!(sink.is_finite());
     assert_eq!(after - before, 0, "heap allocations in the kinematics path");
+}
+
+#[test]
+fn inverse_kinematics_does_not_allocate_per_pose() {
+    let robot = common::paper_robot();
+    let chain = &robot.chain;
+    let mut rng = common::rng(51);
+    let poses: Vec<(Pose, f64)> = (0..64)
+        .map(|_| {
+            let q = common::random_q(&mut rng, 7, 3.0);
+            (Pose::from_frame(forward_kinematics(chain, &q).tool()), q[TILT_JOINT])
+        })
+        .collect();
+    let degenerate = Pose::from_position_euler(Vector3::new(4.0, 4.0, 2.0), 0.0, 0.0, 0.0);
+    let solver = ClosedForm::new(chain).expect("applies");
+    let mut solutions = IkSolutions::new();
+    // The first degenerate solve grows the family's buffer; later ones reuse it.
+    solver.solve_into(&degenerate, 0.0, &mut solutions).expect("reachable");
+    let settings = NumericalIkSettings::default();
+    let bounds: Vec<JointBounds> =
+        poses.iter().map(|(_, tilt)| JointBounds::from_robot(&robot).with_fixed(TILT_JOINT, *tilt)).collect();
+
+    let before = allocations();
+    let mut count = 0;
+    for ((pose, tilt), bounds) in poses.iter().zip(&bounds) {
+        solver.solve_into(pose, *tilt, &mut solutions).expect("reachable");
+        count += solutions.solutions().len();
+        count += usize::from(numerical_ik(chain, bounds, pose, None, &settings).converged());
+    }
+    solver.solve_into(&degenerate, 0.0, &mut solutions).expect("reachable");
+    count += solutions.solutions().len();
+    let after = allocations();
+    assert!(count > 64 * 3);
+    assert_eq!(after - before, 0, "heap allocations in the IK path");
 }
