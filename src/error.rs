@@ -115,6 +115,22 @@ pub enum Error {
         reason: crate::smoothing::SmoothingFailure,
     },
 
+    /// One controller's run of a problem failed at a step, or while smoothing; names the file
+    /// and the controller, the inner error says where and why.
+    #[error("{file}: {controller}: {error}")]
+    Run {
+        /// The problem file, as named in messages.
+        file: String,
+        /// The controller that was running.
+        controller: crate::controller::ControllerKind,
+        /// What went wrong.
+        error: Box<Error>,
+    },
+
+    /// The tool strayed from the seam by more than the seam's tracking bound.
+    #[error("{0}")]
+    OffSeam(crate::planner::TrackingLoss),
+
     /// Writing to an output stream (not a named file) failed.
     #[error("cannot write {what}")]
     Write {

@@ -6,6 +6,17 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// A command-line error of clap's on one line, like every other error: its lines joined,
+/// without the usage and `--help` hints.
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|line| !line.is_empty() && !line.starts_with("Usage:") && !line.starts_with("For more information"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// Trajectory planning for a welding robot and its workpiece positioner.
 #[derive(Debug, Parser)]
 #[command(name = "rp-planner", version, about)]
@@ -25,7 +36,20 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let arguments = Arguments::parse();
+    let arguments = match Arguments::try_parse() {
+        Ok(arguments) => arguments,
+        // Help and version, asked for or shown for a bare command, are clap's to print.
+        Err(error)
+            if !error.use_stderr()
+                || error.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
+        {
+            error.exit()
+        }
+        Err(error) => {
+            eprintln!("{}", one_line(&error.to_string()));
+            return ExitCode::FAILURE;
+        }
+    };
     let outcome = match arguments.command {
         Command::Kin(args) => cli::kin::run(&args),
         Command::Ik(args) => cli::ik::run(&args),

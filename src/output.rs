@@ -47,3 +47,21 @@ pub fn create_output_dir(dir: &Path) -> Result<()> {
     })
 }
 
+
+/// Checks, creating nothing, that `dir` is a directory or could be created as one: it, or its
+/// nearest existing ancestor, must be a directory. `run` calls this before it computes
+/// anything, so that an unusable `--out` fails at once.
+pub fn check_output_dir(dir: &Path) -> Result<()> {
+    let refuse = |source| Error::Io { path: dir.to_path_buf(), action: "cannot create output directory", source };
+    for ancestor in dir.ancestors().filter(|a| !a.as_os_str().is_empty()) {
+        match std::fs::metadata(ancestor) {
+            Ok(metadata) if metadata.is_dir() => return Ok(()),
+            Ok(_) => {
+                return Err(refuse(std::io::Error::other(format!("{} is not a directory", ancestor.display()))));
+            }
+            Err(error) if error.kind() == std::io::ErrorKind::NotFound => {}
+            Err(error) => return Err(refuse(error)),
+        }
+    }
+    Ok(())
+}

@@ -3,34 +3,66 @@
 //! Identical for every controller: at step `k` the controller sees `q_k`, the previous rate
 //! and the seam pose of step `k + 1`, returns `qd_k`, and `q_{k+1} = q_k + dt · qd_k`. The
 //! recorded errors compare `q_k` with the seam pose of step `k`.
+//!
+//! What the loop guarantees, whatever the controller does:
+//!
+//! - the start is on the seam (within the seam's [`TrackingBounds`]) and, unless the problem
+//!   allows it, not singular ([`seam_and_start`]);
+//! - every step whose Jacobian is singular (`σ_min ≤ SINGULAR_TOLERANCE · σ_max`) says so in
+//!   its status (the controllers cope: the pseudo-inverse drops the lost direction, the QP is
+//!   damped);
+//! - a non-finite rate stops the run with [`Error::NonFinite`] naming the step;
+//! - a tool that strays from the seam by more than the bounds fails the run with
+//!   [`Error::OffSeam`], naming the first step beyond the bound and the worst one, so that a
+//!   seam that leaves the workspace part-way is an error rather than a trajectory that
+//!   quietly misses it.
 
+use std::fmt;
 use std::time::Instant;
 
-use crate::controller::{Controller, ControllerKind, StepInput, build_controller};
+use crate::controller::{
+    Controller, ControllerKind, DEFAULT_PSEUDO_INVERSE_CUTOFF, StepInput, build_controller,
+};
 use crate::error::{Error, Result};
 use crate::kinematics::{Configuration, JointVector};
-use crate::problem::Problem;
+use crate::problem::{Problem, StartRule};
 use crate::robot::Robot;
-use crate::seam::Seam;
+use crate::seam::{Seam, TrackingBounds};
 use crate::task::tracking_error;
 use crate::trajectory::{StepRecord, Trajectory};
+use crate::units::LengthUnit;
 
-/// Runs controller `kind` on `problem`, which must have a `[seam]` and a `[start]`.
+/// A Jacobian counts as singular when `σ_min ≤ SINGULAR_TOLERANCE · σ_max`: the default
+/// pseudo-inverse cutoff, below which `pinv` and `projection` drop a direction.
+pub const SINGULAR_TOLERANCE: f64 = DEFAULT_PSEUDO_INVERSE_CUTOFF;
+
+/// Runs controller `kind` on `problem`, which must have a `[seam]` and a `[start]`. Errors
+/// name the file (and, past the start, the controller and the step).
 pub fn plan(problem: &Problem, kind: ControllerKind) -> Result<Trajectory> {
     let (seam, start) = seam_and_start(problem)?;
-    let mut controller = build_controller(kind, &problem.robot, seam.task(), &problem.controller)?;
-    follow_seam(&problem.robot, seam, &start, controller.as_mut())
+    let mut controller = build_controller(kind, &problem.robot, seam.task(), &problem.controller)
+        .map_err(in_run(problem, kind))?;
+    follow_seam(&problem.robot, seam, &start, controller.as_mut()).map_err(in_run(problem, kind))
+}
+
+/// Wraps an error of controller `kind`'s run of `problem` so that it names the file and the
+/// controller.
+pub fn in_run(problem: &Problem, kind: ControllerKind) -> impl FnOnce(Error) -> Error {
+    let file = problem.origin.display_name();
+    move |error| Error::Run { file, controller: kind, error: Box::new(error) }
 }
 
 /// The seam and the resolved start configuration of `problem`, or an error naming the missing
-/// section.
+/// section or the start field at fault: a first seam pose out of reach, a start off the seam,
+/// or a singular start (unless `[start] allow_singular = true`).
 pub fn seam_and_start(problem: &Problem) -> Result<(&Seam, JointVector)> {
     let file = problem.origin.display_name();
-    let missing = |field: &str, what: &str| Error::InvalidField {
+    let invalid = |field: &str, reason: String| Error::InvalidField {
         file: file.clone(),
         field: field.to_string(),
-        reason: format!("missing: `run` needs {what}"),
+        reason,
     };
+    let missing = |field: &str, what: &str| invalid(field, format!("missing: `run` needs {what}"));
     let seam = problem
         .seam
         .as_ref()
@@ -39,12 +71,206 @@ pub fn seam_and_start(problem: &Problem) -> Result<(&Seam, JointVector)> {
         .start
         .as_ref()
         .ok_or_else(|| missing("start", "a [start] section"))?;
-    let start = rule.resolve(&problem.robot, &seam.first_pose())?;
+    let field = match rule {
+        StartRule::Joints(_) => "start.joints",
+        StartRule::InverseKinematics { .. } => "start.tilt",
+    };
+    let start = rule
+        .resolve(&problem.robot, &seam.first_pose())
+        .map_err(|error| invalid(field, format!("seam.points[0]: {error}")))?;
+    let configuration = Configuration::new(&problem.robot.chain, &start);
+    if let Some(reason) = off_seam_start(&problem.robot, seam, &configuration) {
+        return Err(invalid(field, reason));
+    }
+    if !problem.allow_singular_start {
+        if let Some(reason) = singular_start(&problem.robot, &configuration) {
+            return Err(invalid(field, reason));
+        }
+    }
     Ok((seam, start))
 }
 
-/// Follows `seam` from `start` with `controller`; fails with [`Error::NonFinite`] at the
-/// first step whose rate is not finite.
+/// Why the tool at the start `configuration` is not on the first seam pose, if it is not.
+fn off_seam_start(robot: &Robot, seam: &Seam, configuration: &Configuration) -> Option<String> {
+    let (position, orientation) =
+        tracking_error(seam.task(), &configuration.tool_pose(), &seam.first_pose());
+    let bounds = seam.bounds();
+    let unit = robot.length_unit.symbol();
+    if position > bounds.position {
+        return Some(format!(
+            "the tool point is {position:.4} {unit} from seam.points[0] at the start configuration; seam.max_position_error allows {} {unit}",
+            rounded(bounds.position)
+        ));
+    }
+    if orientation > bounds.orientation {
+        return Some(format!(
+            "the tool is turned {:.3} deg from seam.points[0] at the start configuration; seam.max_orientation_error_deg allows {} deg",
+            orientation.to_degrees(),
+            rounded(bounds.orientation.to_degrees())
+        ));
+    }
+    None
+}
+
+/// Why the start `configuration` is singular, if it is: σ_min and the paper's singular state
+/// it is at (or near).
+fn singular_start(robot: &Robot, configuration: &Configuration) -> Option<String> {
+    let values = configuration.singular_values();
+    let (smallest, largest) = (values.smallest(), values.largest());
+    if smallest > SINGULAR_TOLERANCE * largest {
+        return None;
+    }
+    let checks: Vec<_> = robot.singular_states(configuration).into_iter().flatten().collect();
+    let state = checks
+        .iter()
+        .find(|c| c.at)
+        .map(|c| format!("at the paper's singular state {} ({})", c.state.number(), c.state.description()))
+        .or_else(|| {
+            checks.iter().find(|c| c.near).map(|c| {
+                format!("near the paper's singular state {} ({})", c.state.number(), c.state.description())
+            })
+        })
+        .unwrap_or_else(|| String::from("not at one of the paper's singular states"));
+    Some(format!(
+        "the start configuration is singular: sigma_min = {smallest:.3e} (at most {SINGULAR_TOLERANCE:e} of sigma_max = {largest:.4}), {state}; set `allow_singular = true` in [start] to run from it anyway"
+    ))
+}
+
+/// `value` rounded to 6 significant digits, so that a bound derived from the robot prints as
+/// a person would write it.
+fn rounded(value: f64) -> f64 {
+    if value == 0.0 || !value.is_finite() {
+        return value;
+    }
+    let scale = 10f64.powi(6 - value.abs().log10().ceil() as i32);
+    (value * scale).round() / scale
+}
+
+/// Which tracking error left its bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackedQuantity {
+    /// The distance of the tool point from its seam position.
+    Position,
+    /// The orientation error.
+    Orientation,
+}
+
+/// The tool left the seam: where it first passed the bound and how far off it got.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingLoss {
+    /// Which error.
+    pub quantity: TrackedQuantity,
+    /// The first step beyond the bound.
+    pub first_step: usize,
+    /// Its time (s).
+    pub first_time: f64,
+    /// The error there (length unit, or rad).
+    pub first_error: f64,
+    /// The step with the largest error, over the whole run.
+    pub worst_step: usize,
+    /// The largest error (length unit, or rad).
+    pub worst_error: f64,
+    /// The bound (length unit, or rad).
+    pub bound: f64,
+    /// The length unit.
+    pub unit: LengthUnit,
+}
+
+impl fmt::Display for TrackingLoss {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (what, field, unit, scale) = match self.quantity {
+            TrackedQuantity::Position => {
+                ("the tool point is", "max_position_error", self.unit.symbol(), 1.0)
+            }
+            TrackedQuantity::Orientation => {
+                ("the tool is turned", "max_orientation_error_deg", "deg", 180.0 / std::f64::consts::PI)
+            }
+        };
+        write!(
+            f,
+            "step {} (t = {:.3} s): {what} {:.4} {unit} off the seam, beyond seam.{field} = {} {unit}, and up to {:.4} {unit} (step {}): the seam is out of reach there, or this controller cannot follow it (joint limits, a singularity)",
+            self.first_step,
+            self.first_time,
+            self.first_error * scale,
+            rounded(self.bound * scale),
+            self.worst_error * scale,
+            self.worst_step,
+        )
+    }
+}
+
+/// Watches one tracking error against its bound.
+#[derive(Debug, Clone, Copy)]
+struct Watch {
+    quantity: TrackedQuantity,
+    bound: f64,
+    first: Option<(usize, f64, f64)>,
+    worst: (usize, f64),
+}
+
+impl Watch {
+    fn new(quantity: TrackedQuantity, bound: f64) -> Self {
+        Self { quantity, bound, first: None, worst: (0, 0.0) }
+    }
+
+    fn observe(&mut self, step: usize, time: f64, error: f64) {
+        if error > self.worst.1 {
+            self.worst = (step, error);
+        }
+        if self.first.is_none() && error > self.bound {
+            self.first = Some((step, time, error));
+        }
+    }
+
+    fn loss(&self, unit: LengthUnit) -> Option<TrackingLoss> {
+        let (first_step, first_time, first_error) = self.first?;
+        Some(TrackingLoss {
+            quantity: self.quantity,
+            first_step,
+            first_time,
+            first_error,
+            worst_step: self.worst.0,
+            worst_error: self.worst.1,
+            bound: self.bound,
+            unit,
+        })
+    }
+}
+
+/// Watches both tracking errors; reports the one that left its bound first (position on a
+/// tie).
+#[derive(Debug, Clone, Copy)]
+struct TrackingWatch {
+    position: Watch,
+    orientation: Watch,
+    unit: LengthUnit,
+}
+
+impl TrackingWatch {
+    fn new(bounds: TrackingBounds, unit: LengthUnit) -> Self {
+        Self {
+            position: Watch::new(TrackedQuantity::Position, bounds.position),
+            orientation: Watch::new(TrackedQuantity::Orientation, bounds.orientation),
+            unit,
+        }
+    }
+
+    fn observe(&mut self, record: &StepRecord) {
+        self.position.observe(record.step, record.time, record.position_error);
+        self.orientation.observe(record.step, record.time, record.orientation_error);
+    }
+
+    fn loss(&self) -> Option<TrackingLoss> {
+        match (self.position.loss(self.unit), self.orientation.loss(self.unit)) {
+            (Some(p), Some(o)) => Some(if o.first_step < p.first_step { o } else { p }),
+            (p, o) => p.or(o),
+        }
+    }
+}
+
+/// Follows `seam` from `start` with `controller`. Fails with [`Error::NonFinite`] at the
+/// first step whose rate is not finite, and with [`Error::OffSeam`] (after the whole seam, so
+/// that it can say how far off the tool got) when a tracking error exceeds the seam's bounds.
 pub fn follow_seam(
     robot: &Robot,
     seam: &Seam,
@@ -56,6 +282,7 @@ pub fn follow_seam(
     let steps = seam.step_count();
     let dt = seam.dt();
     let mut records = Vec::with_capacity(steps + 1);
+    let mut watch = TrackingWatch::new(seam.bounds(), robot.length_unit);
     let mut q = *start;
     let mut previous_rate = JointVector::zeros();
     for k in 0..=steps {
@@ -65,13 +292,15 @@ pub fn follow_seam(
             &configuration.tool_pose(),
             &seam.desired_pose(k),
         );
+        let singular_values = configuration.singular_values();
+        let sigma_min = singular_values.smallest();
         let mut record = StepRecord {
             step: k,
             time: k as f64 * dt,
             q,
             rate: JointVector::zeros(),
             manipulability: configuration.manipulability(),
-            sigma_min: configuration.singular_values().smallest(),
+            sigma_min,
             position_error,
             orientation_error,
             task_residual: 0.0,
@@ -79,6 +308,7 @@ pub fn follow_seam(
             iterations: 0,
             solve_us: 0.0,
         };
+        watch.observe(&record);
         if k < steps {
             let desired = seam.desired_pose(k + 1);
             let input = StepInput {
@@ -89,14 +319,18 @@ pub fn follow_seam(
                 dt,
             };
             let started = Instant::now();
-            let output = controller.step(&input);
+            let mut output = controller.step(&input);
             record.solve_us = started.elapsed().as_secs_f64() * 1e6;
             if let Some(j) = (0..n).find(|&j| !output.rate[j].is_finite()) {
+                if let Some(loss) = watch.loss() {
+                    return Err(Error::OffSeam(loss));
+                }
                 return Err(Error::NonFinite {
                     step: k,
                     what: format!("the rate of joint {}", j + 1),
                 });
             }
+            output.status.singular = sigma_min <= SINGULAR_TOLERANCE * singular_values.largest();
             record.rate = output.rate;
             record.task_residual = output.task_residual;
             record.status = Some(output.status);
@@ -105,6 +339,9 @@ pub fn follow_seam(
             previous_rate = output.rate;
         }
         records.push(record);
+    }
+    if let Some(loss) = watch.loss() {
+        return Err(Error::OffSeam(loss));
     }
     Ok(Trajectory {
         controller: controller.kind(),

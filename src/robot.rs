@@ -63,6 +63,28 @@ impl Robot {
         self.chain.rows().iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(1.0)
     }
 
+    /// An upper bound on the distance of the tool point from the base origin (length unit):
+    /// the sum over the DH rows of the length of each row's translation, `sqrt(a² + d²)`, with
+    /// a prismatic joint's `d + q` at the end of its range farther from 0. No configuration
+    /// puts the tool point farther out (triangle inequality), so a seam point beyond it is out
+    /// of reach whatever the orientation.
+    pub fn reach(&self) -> f64 {
+        self.chain
+            .rows()
+            .iter()
+            .zip(&self.joints)
+            .map(|(row, joint)| {
+                let d = match row.kind {
+                    JointKind::Revolute => row.d.abs(),
+                    JointKind::Prismatic => {
+                        (row.d + joint.limits.min).abs().max((row.d + joint.limits.max).abs())
+                    }
+                };
+                row.a.hypot(d)
+            })
+            .sum()
+    }
+
     /// The joints the paper's singular states refer to, as 0-based indices `(table, waist,
     /// roll)`: the first positioner joint, the first arm joint and the last joint. `None` when
     /// the robot has no positioner joint, no arm joint, or the last joint is not a revolute arm

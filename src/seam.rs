@@ -48,7 +48,8 @@ struct Segment {
     length: f64,
 }
 
-/// A validated seam: waypoints, speed, control period and task mode.
+/// A validated seam: waypoints, speed, control period, task mode and how far a run may stray
+/// from it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Seam {
     segments: Vec<Segment>,
@@ -57,6 +58,24 @@ pub struct Seam {
     speed: f64,
     dt: f64,
     task: TaskMode,
+    bounds: TrackingBounds,
+}
+
+/// How far the tool may be from the seam pose of a step before a run fails: a seam that
+/// leaves the workspace, or that the joint limits do not let a controller follow, shows up as
+/// a growing tracking error, and these bounds turn it into an error naming the step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingBounds {
+    /// Largest distance of the tool point from its seam position (length unit).
+    pub position: f64,
+    /// Largest orientation error (rad): the rotation angle for the `pose` task, the angle
+    /// between approach axes for `torch_axis`.
+    pub orientation: f64,
+}
+
+impl TrackingBounds {
+    /// No bound at all: every tracking error is accepted.
+    pub const NONE: Self = Self { position: f64::INFINITY, orientation: f64::INFINITY };
 }
 
 /// Why a list of waypoints is not a seam; the index is that of the offending waypoint.
@@ -73,7 +92,8 @@ pub enum SeamDefect {
 
 impl Seam {
     /// A seam through `waypoints` (tool poses in the base frame), travelled at `speed`
-    /// (length unit/s, positive) and sampled every `dt` (s, positive).
+    /// (length unit/s, positive) and sampled every `dt` (s, positive), with no tracking bounds
+    /// ([`TrackingBounds::NONE`]; see [`Seam::with_bounds`]).
     pub fn new(
         waypoints: &[Pose],
         speed: f64,
@@ -112,7 +132,18 @@ impl Seam {
             speed,
             dt,
             task,
+            bounds: TrackingBounds::NONE,
         })
+    }
+
+    /// The same seam with tracking `bounds`.
+    pub fn with_bounds(self, bounds: TrackingBounds) -> Self {
+        Self { bounds, ..self }
+    }
+
+    /// How far a run may stray from the seam.
+    pub fn bounds(&self) -> TrackingBounds {
+        self.bounds
     }
 
     /// Total length of the position polyline (length unit).

@@ -2,7 +2,7 @@
 
 use std::io::Write;
 
-use crate::controller::{ControllerKind, StepOutcome, StepStatus};
+use crate::controller::{ControllerKind, QpFailure, StepOutcome, StepStatus};
 use crate::error::{Error, Result};
 use crate::kinematics::{JointKind, JointVector};
 use crate::robot::Robot;
@@ -74,6 +74,19 @@ impl Violations {
     }
 }
 
+/// How many steps had each [`StepOutcome`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct OutcomeCounts {
+    /// Closed-form steps (pinv, projection).
+    pub exact: usize,
+    /// QP solved to full accuracy.
+    pub solved: usize,
+    /// QP solved to reduced accuracy.
+    pub almost_solved: usize,
+    /// QP failed; the fallback step was used.
+    pub fallback: usize,
+}
+
 /// The figures that decide between controllers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Summary {
@@ -97,6 +110,14 @@ pub struct Summary {
     pub fallback_steps: usize,
     /// Steps that dropped an acceleration bound.
     pub acceleration_relaxed_steps: usize,
+    /// How many steps had each outcome.
+    pub outcomes: OutcomeCounts,
+    /// The first QP fallback step and why its QP failed.
+    pub first_fallback: Option<(usize, QpFailure)>,
+    /// Steps whose Jacobian was singular (see [`StepStatus::singular`]).
+    pub singular_steps: usize,
+    /// The first of them and its σ_min.
+    pub first_singular: Option<(usize, f64)>,
     /// Median, 99th percentile and largest per-step solve time (µs).
     pub solve_us: (f64, f64, f64),
 }
@@ -120,6 +141,10 @@ impl Trajectory {
             rate_violations: Violations::default(),
             fallback_steps: 0,
             acceleration_relaxed_steps: 0,
+            outcomes: OutcomeCounts::default(),
+            first_fallback: None,
+            singular_steps: 0,
+            first_singular: None,
             solve_us: (0.0, 0.0, 0.0),
         };
         let mut sum = 0.0;
@@ -154,9 +179,7 @@ impl Trajectory {
                     .add(excess, allowance(limits.velocity), j, record.step);
             }
             if let Some(status) = record.status {
-                summary.fallback_steps +=
-                    usize::from(matches!(status.outcome, StepOutcome::Fallback(_)));
-                summary.acceleration_relaxed_steps += usize::from(status.acceleration_relaxed);
+                summary.count(record, status);
             }
         }
         summary.min_manipulability = min;
@@ -266,6 +289,27 @@ impl Trajectory {
         }
         writer.flush().map_err(|source| csv_error(source.into()))?;
         Ok(())
+    }
+}
+
+impl Summary {
+    fn count(&mut self, record: &StepRecord, status: StepStatus) {
+        let outcomes = &mut self.outcomes;
+        match status.outcome {
+            StepOutcome::Exact => outcomes.exact += 1,
+            StepOutcome::Solved => outcomes.solved += 1,
+            StepOutcome::AlmostSolved => outcomes.almost_solved += 1,
+            StepOutcome::Fallback(failure) => {
+                outcomes.fallback += 1;
+                self.fallback_steps += 1;
+                self.first_fallback.get_or_insert((record.step, failure));
+            }
+        }
+        self.acceleration_relaxed_steps += usize::from(status.acceleration_relaxed);
+        if status.singular {
+            self.singular_steps += 1;
+            self.first_singular.get_or_insert((record.step, record.sigma_min));
+        }
     }
 }
 

@@ -6,12 +6,13 @@ use std::path::PathBuf;
 
 use rp_planner::controller::ControllerKind;
 use rp_planner::kinematics::JointKind;
-use rp_planner::output::{create_output_dir, write_atomically};
+use rp_planner::output::{check_output_dir, create_output_dir, write_atomically};
+use rp_planner::pipeline::{PlannedRun, SmoothedRun, SmoothingOutcome, plan_and_smooth};
+use rp_planner::planner::SINGULAR_TOLERANCE;
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
+use rp_planner::smoothing::{SmoothingStep, write_smoothed_csv};
 use rp_planner::trajectory::Violations;
-use rp_planner::pipeline::{ControllerRun, SmoothedRun, run_controller};
-use rp_planner::smoothing::write_smoothed_csv;
-use rp_planner::{Problem, Robot, Summary, Trajectory};
+use rp_planner::{Error, Problem, Robot, Summary, Trajectory};
 
 /// Which controller(s) to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -54,8 +55,12 @@ pub struct RunArgs {
 }
 
 /// Runs `run`: every trajectory is computed and smoothed before any file is written, and each
-/// file is written atomically, so a failed run leaves no CSV behind.
+/// file is written atomically, so a run that fails to plan leaves no CSV behind. A smoothing
+/// failure does not discard the raw trajectory: its CSV is written, the summary says where
+/// smoothing failed, no (and no stale) `<controller>_smoothed.csv` is left, and the command
+/// then fails with that error.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    check_output_dir(&args.out)?;
     let problem = match &args.problem {
         Some(path) => Problem::from_file(path)?,
         None => Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM))?,
@@ -64,25 +69,65 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         .controller
         .kinds()
         .into_iter()
-        .map(|kind| run_controller(&problem, kind, !args.no_smooth))
-        .collect::<Result<Vec<ControllerRun>, _>>()?;
+        .map(|kind| plan_and_smooth(&problem, kind, !args.no_smooth))
+        .collect::<Result<Vec<PlannedRun>, _>>()?;
     create_output_dir(&args.out)?;
     let unit = problem.robot.length_unit;
-    for run in &runs {
+    let mut smoothing_failure = None;
+    for run in runs {
         let trajectory = &run.trajectory;
         let path = args.out.join(format!("{}.csv", trajectory.controller));
         write_atomically(&path, |out| trajectory.write_csv(&problem.robot, out))?;
         let summary = trajectory.summary(&problem.robot);
         print!("{}", summary_text(&problem, trajectory, &summary, &path));
-        if let Some(smoothed) = &run.smoothed {
-            let path = args.out.join(format!("{}_smoothed.csv", trajectory.controller));
-            write_atomically(&path, |out| {
-                write_smoothed_csv(out, &smoothed.trajectory, &smoothed.metrics.seam_deviation, unit)
-            })?;
-            print!("{}", smoothing_text(&problem.robot, smoothed, &path));
+        let smoothed_path = args.out.join(format!("{}_smoothed.csv", trajectory.controller));
+        match run.smoothing {
+            SmoothingOutcome::Skipped => {}
+            SmoothingOutcome::Smoothed(smoothed) => {
+                write_atomically(&smoothed_path, |out| {
+                    write_smoothed_csv(out, &smoothed.trajectory, &smoothed.metrics.seam_deviation, unit)
+                })?;
+                print!("{}", smoothing_text(&problem.robot, &smoothed, &smoothed_path));
+            }
+            SmoothingOutcome::Failed(error) => {
+                remove_stale(&smoothed_path)?;
+                print!("{}", smoothing_failure_text(&problem, &error, &smoothed_path));
+                smoothing_failure.get_or_insert(error);
+            }
         }
     }
-    Ok(())
+    match smoothing_failure {
+        Some(error) => Err(error.into()),
+        None => Ok(()),
+    }
+}
+
+/// Removes `path` if it exists: a smoothed CSV from an earlier run must not pass for this one's.
+fn remove_stale(path: &std::path::Path) -> Result<(), Error> {
+    match std::fs::remove_file(path) {
+        Err(source) if source.kind() != std::io::ErrorKind::NotFound => {
+            Err(Error::Io { path: path.to_path_buf(), action: "cannot remove stale file", source })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The line saying that smoothing failed, where, and what was (not) written.
+fn smoothing_failure_text(problem: &Problem, error: &Error, path: &std::path::Path) -> String {
+    let inner = match error {
+        Error::Run { error, .. } => error.as_ref(),
+        other => other,
+    };
+    let at = match inner {
+        Error::Smoothing { step: SmoothingStep::Output(i), .. } => {
+            format!(" (t = {:.3} s)", *i as f64 * problem.smoothing.output_period)
+        }
+        _ => String::new(),
+    };
+    format!(
+        "  smoothing       FAILED{at}: {inner}; {} not written, the raw trajectory above is complete\n",
+        path.display()
+    )
 }
 
 /// The lines on what smoothing cost.
@@ -160,14 +205,46 @@ fn summary_text(
         out,
         "  step time       median {median:.2} us, p99 {p99:.2} us, max {max:.2} us"
     );
-    if summary.fallback_steps > 0 || summary.acceleration_relaxed_steps > 0 {
+    let _ = writeln!(out, "  status          {}", outcomes_text(summary));
+    if let Some((step, failure)) = summary.first_fallback {
         let _ = writeln!(
             out,
-            "  flagged         {} QP fallback steps, {} steps with an acceleration bound dropped",
-            summary.fallback_steps, summary.acceleration_relaxed_steps
+            "  QP fallback     {}, first at step {step} ({}): the pseudo-inverse step scaled into the rate and position bounds was used",
+            step_count(summary.fallback_steps),
+            failure.name()
+        );
+    }
+    if let Some((step, sigma_min)) = summary.first_singular {
+        let _ = writeln!(
+            out,
+            "  singular        {} with a singular Jacobian (sigma_min <= {SINGULAR_TOLERANCE:e} sigma_max), first at step {step} (sigma_min {sigma_min:.3e}): the lost direction was dropped (pinv, projection) or damped (qp)",
+            step_count(summary.singular_steps)
+        );
+    }
+    if summary.acceleration_relaxed_steps > 0 {
+        let _ = writeln!(
+            out,
+            "  acceleration    {} dropped an acceleration bound",
+            step_count(summary.acceleration_relaxed_steps)
         );
     }
     out
+}
+
+/// `1 step`, `2 steps`.
+fn step_count(count: usize) -> String {
+    if count == 1 { "1 step".to_string() } else { format!("{count} steps") }
+}
+
+/// How many steps had each outcome, e.g. `398 solved, 2 almost_solved`.
+fn outcomes_text(summary: &Summary) -> String {
+    let o = &summary.outcomes;
+    let parts: Vec<String> = [("exact", o.exact), ("solved", o.solved), ("almost_solved", o.almost_solved), ("fallback", o.fallback)]
+        .into_iter()
+        .filter(|&(_, count)| count > 0)
+        .map(|(name, count)| format!("{count} {name}"))
+        .collect();
+    if parts.is_empty() { "no steps".to_string() } else { parts.join(", ") }
 }
 
 /// "none", or the count, the worst excess and where it happened.

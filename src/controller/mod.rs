@@ -136,6 +136,10 @@ pub struct StepStatus {
     pub acceleration_relaxed: bool,
     /// Projection only: `J⁺ v` alone exceeds a rate limit, so `k = 0` and the step exceeds it.
     pub task_exceeds_rate_limit: bool,
+    /// The 6×n Jacobian at the step's configuration is singular
+    /// (`σ_min ≤ `[`crate::planner::SINGULAR_TOLERANCE`]` · σ_max`): `pinv` and `projection`
+    /// dropped the lost direction, the QP relied on its damping. Set by the planner.
+    pub singular: bool,
 }
 
 impl StepStatus {
@@ -145,6 +149,7 @@ impl StepStatus {
             outcome: StepOutcome::Exact,
             acceleration_relaxed: false,
             task_exceeds_rate_limit: false,
+            singular: false,
         }
     }
 }
@@ -162,6 +167,9 @@ impl fmt::Display for StepStatus {
         }
         if self.task_exceeds_rate_limit {
             f.write_str("+task_exceeds_rate_limit")?;
+        }
+        if self.singular {
+            f.write_str("+singular")?;
         }
         Ok(())
     }

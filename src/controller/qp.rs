@@ -354,6 +354,7 @@ impl Controller for QpController {
                 outcome,
                 acceleration_relaxed: bounds.acceleration_relaxed,
                 task_exceeds_rate_limit: false,
+                singular: false,
             },
             iterations,
             task_residual: task_residual(&kinematics.task, &kinematics.velocity, &rate),

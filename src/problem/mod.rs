@@ -117,6 +117,8 @@ pub struct Problem {
     pub robot: Robot,
     /// Where a run starts, when the file says.
     pub start: Option<StartRule>,
+    /// `[start] allow_singular`: run even from a singular start configuration.
+    pub allow_singular_start: bool,
     /// The seam to follow, when the file has one.
     pub seam: Option<Seam>,
     /// Controller settings (defaults where the file says nothing).
@@ -172,9 +174,18 @@ impl Problem {
             limits.apply(check, &mut robot)?;
         }
         let start = spec.start.as_ref().map(|s| s.validate(check, &robot)).transpose()?;
-        let seam = spec.seam.as_ref().map(|s| s.validate(check)).transpose()?;
+        let seam = spec.seam.as_ref().map(|s| s.validate(check, &robot)).transpose()?;
         spec.controller.validate(check)?;
         spec.smoothing.validate(check)?;
-        Ok(Self { origin, robot, start, seam, controller: spec.controller, smoothing: spec.smoothing })
+        let allow_singular_start = spec.start.as_ref().is_some_and(|s| s.allow_singular);
+        Ok(Self {
+            origin,
+            robot,
+            start,
+            allow_singular_start,
+            seam,
+            controller: spec.controller,
+            smoothing: spec.smoothing,
+        })
     }
 }

@@ -9,6 +9,7 @@
 //! # or
 //! tilt = 0.0                       # deg
 //! choose = "max_manipulability"    # or: nearest_to = [170, 0, -30, -105, -175, 100, 40]
+//! allow_singular = false           # default: a singular start is refused
 //! ```
 
 use serde::Deserialize;
@@ -33,6 +34,10 @@ pub struct StartSpec {
     pub choose: Option<ChooseSpec>,
     /// With `tilt`: take the solution nearest this configuration (deg / length unit).
     pub nearest_to: Option<Vec<f64>>,
+    /// Run even when the start configuration is singular (its Jacobian rank-deficient); by
+    /// default `run` refuses such a start, naming the singular state and σ_min.
+    #[serde(default)]
+    pub allow_singular: bool,
 }
 
 /// The values `choose` accepts.

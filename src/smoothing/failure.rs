@@ -143,6 +143,14 @@ pub enum SmoothingFailure {
         /// The value given.
         value: f64,
     },
+    /// `max_duration / output_period` exceeds [`super::MAX_SMOOTHED_SAMPLES`].
+    #[error("max_duration / output_period = {samples:e} output samples; at most {max:e} are supported")]
+    TooManySamples {
+        /// `max_duration / output_period`.
+        samples: f64,
+        /// [`super::MAX_SMOOTHED_SAMPLES`].
+        max: f64,
+    },
     /// Ruckig reported an error.
     #[error("{0}")]
     Ruckig(RuckigFailure),

@@ -112,6 +112,10 @@ impl Default for SmootherSettings {
     }
 }
 
+/// Most output samples a smoothed trajectory may have, `max_duration / output_period` (each
+/// takes about 260 bytes, and all are held in memory): the defaults give 900 000.
+pub const MAX_SMOOTHED_SAMPLES: f64 = 2e6;
+
 /// One smoothed sample: time, joint positions and their first two derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SmoothedSample {
@@ -200,6 +204,10 @@ impl Smoother {
         }
         check_positive("output_period", settings.output_period)?;
         check_positive("max_duration", settings.max_duration)?;
+        let samples = settings.max_duration / settings.output_period;
+        if samples > MAX_SMOOTHED_SAMPLES {
+            return Err(setup_error(SmoothingFailure::TooManySamples { samples, max: MAX_SMOOTHED_SAMPLES }));
+        }
         // Unused padding entries get 1 so that no division by a padded limit can blow up.
         let mut padded = DerivativeLimits {
             velocity: JointVector::repeat(1.0),
