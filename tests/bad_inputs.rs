@@ -1,6 +1,7 @@
 //! The bad-input catalogue: every file under `tests/bad_inputs/` is run through the binary and
-//! must fail with exit status 1, one line on stderr naming the file and containing the expected
-//! message, nothing on stdout, no panic, and no file left in the output directory.
+//! must fail with exit status 1, one line on stderr naming the file (or, for a command-line
+//! mistake, the option) and containing the expected message, nothing on stdout, no panic, no
+//! file left in the output directory or beside the case, and the case file itself unchanged.
 //!
 //! Each case file starts with three comment lines:
 //! `# <why>`, `# args: <arguments>` (with `{file}` for the case file and `{out}` for an output
@@ -70,6 +71,9 @@ fn every_bad_input_fails_cleanly_with_its_message() {
         let stderr = String::from_utf8_lossy(&output.stderr).to_string();
         let name = case.path.file_name().unwrap().to_string_lossy().to_string();
         let left_behind = std::fs::read_dir(&out).map(|d| d.count()).unwrap_or(0);
+        // The case, the two robot files and nothing else (no temporary, no output) beside them.
+        let beside = std::fs::read_dir(work.path()).unwrap().count();
+        let unchanged = std::fs::read(&file).unwrap() == std::fs::read(&case.path).unwrap();
         let problems = [
             (output.status.code() != Some(1), format!("exit status {:?}", output.status.code())),
             (!output.stdout.is_empty(), "wrote to stdout".to_string()),
@@ -77,10 +81,12 @@ fn every_bad_input_fails_cleanly_with_its_message() {
             (stderr.contains("panicked"), "panicked".to_string()),
             (!stderr.contains(&case.expect), format!("expected `{}`", case.expect)),
             (
-                args.iter().any(|a| a.contains(&name)) && !stderr.contains(&name) && !case.expect.starts_with("--"),
+                args.iter().any(|a| a.contains(&name)) && !stderr.contains(&name) && !case.expect.contains("--"),
                 "does not name the file".to_string(),
             ),
             (left_behind != 0, format!("{left_behind} files left in the output directory")),
+            (beside != 3, format!("{} files left beside the case", beside.saturating_sub(3))),
+            (!unchanged, "the case file was changed".to_string()),
         ];
         for (failed, what) in problems {
             if failed {
