@@ -65,6 +65,8 @@ const CHECK_TOLERANCE: f64 = 1e-9;
 struct SpeedLimits {
     caps: Vec<f64>,
     accelerations: Vec<f64>,
+    /// `remaining_accelerations[k]`: the smallest acceleration bound over intervals `k..`.
+    remaining_accelerations: Vec<f64>,
     largest_acceleration: f64,
     smallest_acceleration: f64,
     jerk: f64,
@@ -110,7 +112,18 @@ fn speed_limits(
         accelerations.push(parameter_acceleration);
     }
     let smallest_acceleration = accelerations.iter().copied().fold(acceleration, f64::min);
-    SpeedLimits { caps, accelerations, largest_acceleration: acceleration, smallest_acceleration, jerk }
+    let mut remaining_accelerations = accelerations.clone();
+    for k in (0..remaining_accelerations.len().saturating_sub(1)).rev() {
+        remaining_accelerations[k] = remaining_accelerations[k].min(remaining_accelerations[k + 1]);
+    }
+    SpeedLimits {
+        caps,
+        accelerations,
+        remaining_accelerations,
+        largest_acceleration: acceleration,
+        smallest_acceleration,
+        jerk,
+    }
 }
 
 /// The largest `ṡ ≤ 1` on one interval for which `|P'| ṡ`, `|P''| ṡ²` and `|P'''| ṡ³` stay
@@ -236,6 +249,14 @@ fn follow_profile(
         // to it, which is much nearer.
         let settle = ds.max(0.0) * speed.largest_acceleration / speed.jerk + margin;
         acceleration_horizon = acceleration_horizon.max(spline.locate(s + settle).0);
+        // The final stop, though, must be planned with every bound still ahead: a bound that
+        // came into force during the stop would leave too little room, and the profile would
+        // overshoot `T` and come back (the path clamped at its end, the samples inconsistent).
+        let last = spline.intervals() - 1;
+        let rest = speed.remaining_accelerations[current];
+        if s + braking_distance(ds, dds, rest, speed.jerk) + margin >= spline.duration() {
+            acceleration_horizon = last;
+        }
         input.max_velocity[0] = speed.over(current, speed_horizon).0;
         input.max_acceleration[0] = speed.over(current, acceleration_horizon).1;
 
@@ -260,7 +281,10 @@ fn follow_profile(
 }
 
 /// The first sample (and joint) at which the smoothed trajectory exceeds a limit, judged by the
-/// rates and accelerations at the samples and the mean jerk between consecutive samples.
+/// rates and accelerations at the samples, the mean jerk between consecutive samples, and the
+/// difference quotients of the positions themselves (velocity, acceleration, jerk: each a
+/// weighted mean of its derivative, so within the limit for a trajectory that is; this catches
+/// samples whose positions do not belong to their rates).
 fn first_violation(
     samples: &[SmoothedSample],
     limits: &DerivativeLimits,
@@ -280,10 +304,44 @@ fn first_violation(
             let jerk = if i > 0 { (sample.qdd[j] - samples[i - 1].qdd[j]) / period } else { 0.0 };
             let found = exceeded(j, LimitKind::Velocity, sample.qd[j], limits.velocity[j])
                 .or_else(|| exceeded(j, LimitKind::Acceleration, sample.qdd[j], limits.acceleration[j]))
-                .or_else(|| exceeded(j, LimitKind::Jerk, jerk, limits.jerk[j]));
+                .or_else(|| exceeded(j, LimitKind::Jerk, jerk, limits.jerk[j]))
+                .or_else(|| difference_violation(samples, i, j, limits, period));
             if let Some(failure) = found {
                 return Some((i, failure));
             }
+        }
+    }
+    None
+}
+
+/// The difference quotients of joint `j`'s positions ending at sample `i`, of orders 1 to 3,
+/// against the velocity, acceleration and jerk limits, allowing for the rounding of the
+/// positions (`2^k · 4ε · |q| / period^k`).
+fn difference_violation(
+    samples: &[SmoothedSample],
+    i: usize,
+    j: usize,
+    limits: &DerivativeLimits,
+    period: f64,
+) -> Option<SmoothingFailure> {
+    let q = |back: usize| samples[i - back].q[j];
+    let kinds = [
+        (LimitKind::Velocity, limits.velocity[j]),
+        (LimitKind::Acceleration, limits.acceleration[j]),
+        (LimitKind::Jerk, limits.jerk[j]),
+    ];
+    let size = (0..4.min(i + 1)).map(|back| q(back).abs()).fold(1.0, f64::max);
+    for (order, (kind, limit)) in kinds.into_iter().enumerate().take(i) {
+        let difference = match order {
+            0 => q(0) - q(1),
+            1 => q(0) - 2.0 * q(1) + q(2),
+            _ => q(0) - 3.0 * q(1) + 3.0 * q(2) - q(3),
+        };
+        let scale = period.powi(order as i32 + 1);
+        let rounding = 2f64.powi(order as i32 + 1) * 4.0 * f64::EPSILON * size / scale;
+        let value = difference / scale;
+        if value.abs() > limit * (1.0 + CHECK_TOLERANCE) + rounding {
+            return Some(SmoothingFailure::LimitExceeded { joint: j, kind, value, limit });
         }
     }
     None
