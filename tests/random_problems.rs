@@ -29,6 +29,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use common::table::Table;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rp_planner::kinematics::{Configuration, DhRow, JointKind, JointVector};
@@ -288,48 +289,6 @@ fn random_settings(rng: &mut ChaCha8Rng) -> String {
     text + &format!("[smoothing]\nmethod = \"{method}\"\noutput_period = {}\n", number(period))
 }
 
-/// Parsed CSV: header and rows of fields.
-struct Csv {
-    header: Vec<String>,
-    rows: Vec<Vec<String>>,
-}
-
-impl Csv {
-    fn parse(bytes: &[u8]) -> Csv {
-        let mut reader = csv::Reader::from_reader(bytes);
-        let header = reader.headers().expect("header").iter().map(String::from).collect();
-        let rows = reader.records().map(|r| r.expect("row").iter().map(String::from).collect()).collect();
-        Csv { header, rows }
-    }
-
-    fn column(&self, name: &str) -> usize {
-        self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
-    }
-
-    /// Every field of the named columns parses as a finite number.
-    fn assert_finite(&self, columns: impl Iterator<Item = usize>, what: &str) -> Result<(), String> {
-        for column in columns {
-            for (r, row) in self.rows.iter().enumerate() {
-                let value: f64 = row[column].parse().map_err(|_| format!("{what} row {r}: `{}` is not a number", row[column]))?;
-                if !value.is_finite() {
-                    return Err(format!("{what} row {r} column {}: {value}", self.header[column]));
-                }
-            }
-        }
-        Ok(())
-    }
-
-    fn number(&self, row: usize, column: usize) -> f64 {
-        self.rows[row][column].parse().expect("checked finite")
-    }
-
-    /// The CSV with the named column blanked.
-    fn without(&self, name: &str) -> Vec<Vec<String>> {
-        let column = self.column(name);
-        self.rows.iter().map(|r| r.iter().enumerate().filter(|(c, _)| *c != column).map(|(_, f)| f.clone()).collect()).collect()
-    }
-}
-
 /// The written CSVs of one controller's run.
 struct Written {
     raw: Vec<u8>,
@@ -361,7 +320,7 @@ fn is_documented_status(status: &str) -> bool {
 
 /// The raw CSV: finite numbers, one row per step with a documented status, and for the QP no
 /// limit beyond the summary's tolerance.
-fn check_raw(problem: &Problem, kind: ControllerKind, csv: &Csv) -> Result<(), String> {
+fn check_raw(problem: &Problem, kind: ControllerKind, csv: &Table) -> Result<(), String> {
     let robot = &problem.robot;
     let n = robot.dof();
     let status = csv.column("status");
@@ -401,7 +360,7 @@ fn check_raw(problem: &Problem, kind: ControllerKind, csv: &Csv) -> Result<(), S
 /// The smoothed CSV: finite numbers, and difference quotients of the positions within the
 /// velocity, acceleration and jerk limits. Returns the largest quotient as a fraction of its
 /// limit, per order.
-fn check_smoothed(problem: &Problem, csv: &Csv) -> Result<[f64; 3], String> {
+fn check_smoothed(problem: &Problem, csv: &Table) -> Result<[f64; 3], String> {
     csv.assert_finite(0..csv.header.len(), "smoothed CSV")?;
     let period = problem.smoothing.output_period;
     let mut peaks = [0.0_f64; 3];
@@ -473,17 +432,17 @@ fn check_problem(generated: &RandomProblem, tally: &mut Tally) -> Result<(), Str
             return Err(format!("{kind}: smoothing failed: {}", check_error(error, &generated.name)?));
         }
         let written = write(&problem, &run);
-        let raw = Csv::parse(&written.raw);
+        let raw = Table::parse(&written.raw);
         check_raw(&problem, kind, &raw).map_err(|e| format!("{kind}: {e}"))?;
         if let Some(smoothed) = &written.smoothed {
-            let peaks = check_smoothed(&problem, &Csv::parse(smoothed)).map_err(|e| format!("{kind}: {e}"))?;
+            let peaks = check_smoothed(&problem, &Table::parse(smoothed)).map_err(|e| format!("{kind}: {e}"))?;
             for (total, peak) in tally.peaks.iter_mut().zip(peaks) {
                 *total = total.max(peak);
             }
         }
         let again = plan_and_smooth(&problem, kind, true).map_err(|e| format!("{kind}: second run failed: {e}"))?;
         let again = write(&problem, &again);
-        if Csv::parse(&again.raw).without("solve_us") != raw.without("solve_us") || again.smoothed != written.smoothed {
+        if Table::parse(&again.raw).without("solve_us") != raw.without("solve_us") || again.smoothed != written.smoothed {
             return Err(format!("{kind}: a second run wrote different CSV bytes"));
         }
     }
@@ -585,10 +544,10 @@ fn random_problems_through_the_binary() {
         let first = run_binary(&file, &dir.path().join(format!("out_{seed}_a")));
         let second = run_binary(&file, &dir.path().join(format!("out_{seed}_b")));
         for ((kind, raw, smoothed), (_, raw_again, smoothed_again)) in first.iter().zip(&second) {
-            let raw = Csv::parse(raw);
+            let raw = Table::parse(raw);
             check_raw(&problem, *kind, &raw).unwrap_or_else(|e| panic!("seed {seed} {kind}: {e}"));
-            check_smoothed(&problem, &Csv::parse(smoothed)).unwrap_or_else(|e| panic!("seed {seed} {kind}: {e}"));
-            assert_eq!(raw.without("solve_us"), Csv::parse(raw_again).without("solve_us"), "seed {seed} {kind}");
+            check_smoothed(&problem, &Table::parse(smoothed)).unwrap_or_else(|e| panic!("seed {seed} {kind}: {e}"));
+            assert_eq!(raw.without("solve_us"), Table::parse(raw_again).without("solve_us"), "seed {seed} {kind}");
             assert_eq!(smoothed, smoothed_again, "seed {seed} {kind}");
         }
         checked += 1;
