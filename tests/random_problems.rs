@@ -554,6 +554,28 @@ fn random_problems_through_the_binary() {
     }
 }
 
+/// Problems the suite once failed, kept under `tests/regressions/` with every property checked.
+#[test]
+fn regression_problems_keep_every_property() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join("regressions");
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("tests/regressions")
+        .map(|entry| entry.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    paths.sort();
+    assert!(!paths.is_empty());
+    let mut tally = Tally::default();
+    for path in &paths {
+        let generated = RandomProblem {
+            name: path.file_name().expect("name").to_string_lossy().into_owned(),
+            text: std::fs::read_to_string(path).expect("read"),
+        };
+        check_problem(&generated, &mut tally).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    }
+    assert!(tally.planning_errors.is_empty(), "{:?}", tally.planning_errors);
+}
+
 #[test]
 fn random_problems_first_half() {
     run_batch(1, PROBLEMS_PER_HALF);
