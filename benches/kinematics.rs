@@ -3,6 +3,9 @@
 //!
 //! Log (median per call, `cargo bench --bench kinematics`, which also rewrites its section of
 //! `results/benchmarks.md`):
+//! - 2026-12-13 23:08 UTC, Intel Xeon, 2 cores (quiet): fk_jacobian 231 ns, hessian 195 ns,
+//!   manipulability 165 ns, jacobian_and_manipulability_gradient 827 ns (target: well under
+//!   2 µs, no heap allocation — checked by tests/allocations.rs), singular_values 2.15 µs.
 
 mod support;
 
