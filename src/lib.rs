@@ -94,4 +94,4 @@ pub use units::LengthUnit;
 pub use controller::{Controller, ControllerKind, ControllerSettings};
 pub use planner::plan;
 pub use seam::{Seam, TaskMode};
-pub use trajectory::{Summary, Trajectory};
+pub use trajectory::Trajectory;

@@ -22,6 +22,8 @@ enum Command {
     Ik(cli::ik::IkArgs),
     /// Follow the problem's seam with a controller and write the per-step CSV.
     Run(cli::run::RunArgs),
+    /// Run every controller on a problem and write the CSVs, report.md and report.html.
+    Compare(cli::compare::CompareArgs),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +32,7 @@ fn main() -> ExitCode {
         Command::Kin(args) => cli::kin::run(&args),
         Command::Ik(args) => cli::ik::run(&args),
         Command::Run(args) => cli::run::run(&args),
+        Command::Compare(args) => cli::compare::run(&args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

@@ -47,3 +47,30 @@ pub fn create_output_dir(dir: &Path) -> Result<()> {
     })
 }
 
+
+/// A file to write: its name inside the output directory and its whole contents, rendered
+/// before anything is written so that a failure leaves no file behind.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OutputFile {
+    /// File name, relative to the output directory.
+    pub name: String,
+    /// The bytes to write.
+    pub contents: Vec<u8>,
+}
+
+/// Creates `dir` if needed and writes every file into it, each atomically; returns their
+/// paths.
+pub fn write_files(dir: &Path, files: &[OutputFile]) -> Result<Vec<std::path::PathBuf>> {
+    create_output_dir(dir)?;
+    files
+        .iter()
+        .map(|file| {
+            let path = dir.join(&file.name);
+            write_atomically(&path, |out| {
+                out.write_all(&file.contents)
+                    .map_err(|source| Error::Io { path: path.clone(), action: "cannot write", source })
+            })?;
+            Ok(path)
+        })
+        .collect()
+}

@@ -5,10 +5,11 @@
 use crate::controller::ControllerKind;
 use crate::error::{Error, Result};
 use crate::kinematics::JointVector;
+use crate::output::OutputFile;
 use crate::planner::plan;
 use crate::problem::Problem;
-use crate::robot::JointLimits;
-use crate::smoothing::{SmoothedTrajectory, Smoother, SmoothingMetrics, smoothing_metrics};
+use crate::robot::{JointLimits, Robot};
+use crate::smoothing::{SmoothedTrajectory, Smoother, SmoothingMetrics, smoothing_metrics, write_smoothed_csv};
 use crate::trajectory::Trajectory;
 
 /// A smoothed trajectory and what smoothing cost.
@@ -51,4 +52,22 @@ pub fn smooth_trajectory(problem: &Problem, trajectory: &Trajectory) -> Result<S
     let smoothed = smoother.smooth(&raw, seam.dt())?;
     let metrics = smoothing_metrics(&robot.chain, &limits, &raw, &smoothed, &seam.waypoint_positions())?;
     Ok(SmoothedRun { trajectory: smoothed, metrics })
+}
+
+impl ControllerRun {
+    /// The run's CSVs, rendered for `robot`: `<controller>.csv` (one row per step, see
+    /// [`Trajectory::write_csv`]) and, when smoothed, `<controller>_smoothed.csv` (see
+    /// [`write_smoothed_csv`]). Fails, writing nothing, on a non-finite value.
+    pub fn csv_files(&self, robot: &Robot) -> Result<Vec<OutputFile>> {
+        let controller = self.trajectory.controller;
+        let mut raw = Vec::new();
+        self.trajectory.write_csv(robot, &mut raw)?;
+        let mut files = vec![OutputFile { name: format!("{controller}.csv"), contents: raw }];
+        if let Some(smoothed) = &self.smoothed {
+            let mut contents = Vec::new();
+            write_smoothed_csv(&mut contents, &smoothed.trajectory, &smoothed.metrics.seam_deviation, robot.length_unit)?;
+            files.push(OutputFile { name: format!("{controller}_smoothed.csv"), contents });
+        }
+        Ok(files)
+    }
 }

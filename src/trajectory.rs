@@ -1,15 +1,12 @@
-//! The raw trajectory a controller produced: one record per step, its summary, its CSV.
+//! The raw trajectory a controller produced: one record per step, and its CSV. Its figures
+//! are computed by [`crate::report::RunSummary`], from [`crate::report::RunSeries::from_trajectory`].
 
 use std::io::Write;
 
-use crate::controller::{ControllerKind, StepOutcome, StepStatus};
+use crate::controller::{ControllerKind, StepStatus};
 use crate::error::{Error, Result};
 use crate::kinematics::{JointKind, JointVector};
 use crate::robot::Robot;
-
-/// A limit counts as exceeded when passed by more than this fraction of its size (at least
-/// of 1): the projection scheme's gain puts a joint exactly on its rate limit, up to round-off.
-pub const LIMIT_TOLERANCE: f64 = 1e-9;
 
 /// One row: the state at the start of step `k` and the command computed from it. The last
 /// record (`status = None`) is the final state, at rest.
@@ -51,130 +48,7 @@ pub struct Trajectory {
     pub records: Vec<StepRecord>,
 }
 
-/// How often and how badly a limit was exceeded.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Violations {
-    /// Number of (record, joint) pairs beyond the limit.
-    pub count: usize,
-    /// The largest excess (rad / length unit, or per s for rates); 0 when none.
-    pub worst: f64,
-    /// The joint (0-based) and step of the largest excess.
-    pub worst_at: Option<(usize, usize)>,
-}
-
-impl Violations {
-    fn add(&mut self, excess: f64, allowance: f64, joint: usize, step: usize) {
-        if excess > allowance {
-            self.count += 1;
-            if excess > self.worst {
-                self.worst = excess;
-                self.worst_at = Some((joint, step));
-            }
-        }
-    }
-}
-
-/// The figures that decide between controllers.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Summary {
-    /// Smallest manipulability along the trajectory (length³) and the step where it occurs.
-    pub min_manipulability: (f64, usize),
-    /// Mean manipulability over all records (length³).
-    pub mean_manipulability: f64,
-    /// Manipulability at the start and at the end (length³).
-    pub first_and_last_manipulability: (f64, f64),
-    /// Largest position error (length unit).
-    pub max_position_error: f64,
-    /// Largest orientation error (rad).
-    pub max_orientation_error: f64,
-    /// Largest task residual (slack norm).
-    pub max_task_residual: f64,
-    /// Joint position limit violations (rad / length unit).
-    pub position_violations: Violations,
-    /// Joint rate limit violations (rad/s / length unit/s).
-    pub rate_violations: Violations,
-    /// Steps whose QP failed and used the fallback.
-    pub fallback_steps: usize,
-    /// Steps that dropped an acceleration bound.
-    pub acceleration_relaxed_steps: usize,
-    /// Median, 99th percentile and largest per-step solve time (µs).
-    pub solve_us: (f64, f64, f64),
-}
-
 impl Trajectory {
-    /// The summary figures, limits taken from `robot`.
-    pub fn summary(&self, robot: &Robot) -> Summary {
-        let records = &self.records;
-        let mut min = (f64::INFINITY, 0);
-        let mut summary = Summary {
-            min_manipulability: min,
-            mean_manipulability: 0.0,
-            first_and_last_manipulability: (
-                records.first().map_or(0.0, |r| r.manipulability),
-                records.last().map_or(0.0, |r| r.manipulability),
-            ),
-            max_position_error: 0.0,
-            max_orientation_error: 0.0,
-            max_task_residual: 0.0,
-            position_violations: Violations::default(),
-            rate_violations: Violations::default(),
-            fallback_steps: 0,
-            acceleration_relaxed_steps: 0,
-            solve_us: (0.0, 0.0, 0.0),
-        };
-        let mut sum = 0.0;
-        for record in records {
-            if record.manipulability < min.0 {
-                min = (record.manipulability, record.step);
-            }
-            sum += record.manipulability;
-            summary.max_position_error = summary.max_position_error.max(record.position_error);
-            summary.max_orientation_error =
-                summary.max_orientation_error.max(record.orientation_error);
-            summary.max_task_residual = summary.max_task_residual.max(record.task_residual);
-            for (j, joint) in robot.joints.iter().enumerate() {
-                let limits = &joint.limits;
-                let q = record.q[j];
-                let allowance = |limit: f64| LIMIT_TOLERANCE * limit.abs().max(1.0);
-                summary.position_violations.add(
-                    limits.min - q,
-                    allowance(limits.min),
-                    j,
-                    record.step,
-                );
-                summary.position_violations.add(
-                    q - limits.max,
-                    allowance(limits.max),
-                    j,
-                    record.step,
-                );
-                let excess = record.rate[j].abs() - limits.velocity;
-                summary
-                    .rate_violations
-                    .add(excess, allowance(limits.velocity), j, record.step);
-            }
-            if let Some(status) = record.status {
-                summary.fallback_steps +=
-                    usize::from(matches!(status.outcome, StepOutcome::Fallback(_)));
-                summary.acceleration_relaxed_steps += usize::from(status.acceleration_relaxed);
-            }
-        }
-        summary.min_manipulability = min;
-        summary.mean_manipulability = sum / records.len().max(1) as f64;
-        let mut times: Vec<f64> = records
-            .iter()
-            .filter(|r| r.status.is_some())
-            .map(|r| r.solve_us)
-            .collect();
-        times.sort_by(f64::total_cmp);
-        summary.solve_us = (
-            percentile(&times, 0.5),
-            percentile(&times, 0.99),
-            times.last().copied().unwrap_or(0.0),
-        );
-        summary
-    }
-
     /// The CSV header for `robot`: joint columns in the robot's joint order, units in the names.
     pub fn csv_header(robot: &Robot) -> Vec<String> {
         let unit = robot.length_unit.symbol();
@@ -267,13 +141,4 @@ impl Trajectory {
         writer.flush().map_err(|source| csv_error(source.into()))?;
         Ok(())
     }
-}
-
-/// The `p`-quantile (nearest rank) of sorted `values`; 0 when empty.
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let rank = (p * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
 }

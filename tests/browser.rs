@@ -105,11 +105,19 @@ fn report_renders_and_the_slider_moves_the_arm() {
         )
         .unwrap();
     let charts = charts.as_array().unwrap();
-    assert_eq!(charts.len(), 4 + 2 * robot.dof(), "manipulability, tilt, tracking, solve time and two per joint");
+    // No step is flagged, so there is no strip of flagged steps; one run is smoothed, so the
+    // smoothing section has its two charts.
+    assert_eq!(
+        charts.len(),
+        7 + 2 * robot.dof(),
+        "manipulability, tilt, tracking, slack, smoothed time, seam deviation, solve time and two per joint"
+    );
     for chart in charts {
         assert!(number(&chart["width"]) > 250.0 && number(&chart["height"]) > 150.0, "{chart}");
         let lengths = chart["lengths"].as_array().unwrap();
-        assert!(lengths.len() >= runs.len(), "{chart}");
+        // The smoothing charts draw the smoothed runs only (one here).
+        let smoothing = chart["id"].as_str().is_some_and(|id| id.starts_with("chart-smoothing") || id == "chart-seam-deviation");
+        assert!(lengths.len() >= if smoothing { 1 } else { runs.len() }, "{chart}");
         assert!(lengths.iter().all(|l| number(l) > 10.0), "a series of {} drew nothing: {chart}", chart["id"]);
     }
 

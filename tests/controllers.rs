@@ -19,6 +19,7 @@ use rp_planner::limits::{JointLimitSet, VelocityDamper};
 use rp_planner::planner::seam_and_start;
 use rp_planner::problem::Origin;
 use rp_planner::task::Task;
+use rp_planner::report::{RunSeries, RunSummary};
 use rp_planner::{Problem, TaskMode, Trajectory, plan};
 
 fn shipped(name: &str) -> Problem {
@@ -461,10 +462,12 @@ fn a_failed_qp_falls_back_to_a_flagged_step_within_the_bounds() {
             );
         }
     }
-    let summary = trajectory.summary(&problem.robot);
-    assert_eq!(summary.fallback_steps, 400);
+    let series = RunSeries::from_trajectory(&trajectory, None, &problem.robot);
+    let summary = RunSummary::of(&series, &problem.robot);
+    assert_eq!(summary.fallback_steps, (0..400).collect::<Vec<_>>());
+    assert_eq!(summary.fallback_failures, [("max_iterations", 400)]);
     assert_eq!(
-        summary.rate_violations.count + summary.position_violations.count,
+        summary.rate_violations.steps + summary.position_violations.steps,
         0
     );
 }

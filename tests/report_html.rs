@@ -63,7 +63,7 @@ fn every_chart_has_one_series_per_controller() {
     let mut runs = three_runs(&robot, 150);
     let html = render_html(&paper_report(&robot, runs.clone())).unwrap();
     let series = |id: &str| chart(&html, id).matches(r#"<path class="series""#).count();
-    for id in ["chart-manipulability", "chart-tilt", "chart-tracking", "chart-solve-time"] {
+    for id in ["chart-manipulability", "chart-tilt", "chart-tracking", "chart-slack", "chart-solve-time"] {
         assert_eq!(series(id), CONTROLLERS.len(), "{id}");
     }
     for j in 1..=robot.dof() {
@@ -188,8 +188,9 @@ fn limits_near_the_data_are_drawn_and_violations_counted() {
     let expected_steps = run.q.iter().filter(|q| !tight.position_limit_violations(q).is_empty()).count();
     assert!(expected_steps > 0);
     let summary = RunSummary::of(&run, &tight);
-    assert_eq!(summary.position_violation_steps, expected_steps);
-    let (joint, amount) = summary.worst_position_violation.unwrap();
+    assert_eq!(summary.position_violations.steps, expected_steps);
+    let worst = summary.position_violations.worst().unwrap();
+    let (joint, amount) = (worst.joint, worst.worst);
     let worst_by_hand = run
         .q
         .iter()
@@ -279,7 +280,7 @@ fn summary_figures_match_direct_computation() {
     assert_eq!(summary.min_manipulability, 10.0);
     let mean = (0..101).map(|k| 10.0 + ((k as f64 - 37.0) * 0.1).powi(2)).sum::<f64>() / 101.0;
     assert!((summary.mean_manipulability - mean).abs() < 1e-12);
-    assert_eq!(summary.peak_rate_usage, (4, 2.0));
+    assert_eq!((summary.peak_rate_usage.joint, summary.peak_rate_usage.value), (4, 2.0));
     // Nearest rank over 1..=101: the median is the 51st value, p99 the ceil(99.99) = 100th.
     assert_eq!(summary.solve_us_median, 51.0);
     assert_eq!(summary.solve_us_p99, 100.0);

@@ -1,8 +1,10 @@
 //! One module per subcommand; shared argument handling here.
 
+pub mod compare;
 pub mod ik;
 pub mod kin;
 pub mod run;
+pub mod summary;
 
 use std::path::Path;
 

@@ -1,17 +1,16 @@
 //! `rp-planner run`: follow the problem's seam with one controller (or all), smooth the result
 //! and write the per-step and the smoothed CSV.
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use rp_planner::controller::ControllerKind;
-use rp_planner::kinematics::JointKind;
-use rp_planner::output::{create_output_dir, write_atomically};
+use rp_planner::output::write_files;
+use rp_planner::pipeline::{ControllerRun, run_controller};
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
-use rp_planner::trajectory::Violations;
-use rp_planner::pipeline::{ControllerRun, SmoothedRun, run_controller};
-use rp_planner::smoothing::write_smoothed_csv;
-use rp_planner::{Problem, Robot, Summary, Trajectory};
+use rp_planner::report::{RunSeries, RunSummary};
+use rp_planner::Problem;
+
+use super::summary::run_text;
 
 /// Which controller(s) to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -66,124 +65,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         .into_iter()
         .map(|kind| run_controller(&problem, kind, !args.no_smooth))
         .collect::<Result<Vec<ControllerRun>, _>>()?;
-    create_output_dir(&args.out)?;
-    let unit = problem.robot.length_unit;
-    for run in &runs {
-        let trajectory = &run.trajectory;
-        let path = args.out.join(format!("{}.csv", trajectory.controller));
-        write_atomically(&path, |out| trajectory.write_csv(&problem.robot, out))?;
-        let summary = trajectory.summary(&problem.robot);
-        print!("{}", summary_text(&problem, trajectory, &summary, &path));
-        if let Some(smoothed) = &run.smoothed {
-            let path = args.out.join(format!("{}_smoothed.csv", trajectory.controller));
-            write_atomically(&path, |out| {
-                write_smoothed_csv(out, &smoothed.trajectory, &smoothed.metrics.seam_deviation, unit)
-            })?;
-            print!("{}", smoothing_text(&problem.robot, smoothed, &path));
-        }
+    let files = runs.iter().map(|run| run.csv_files(&problem.robot)).collect::<Result<Vec<_>, _>>()?;
+    for (run, files) in runs.iter().zip(&files) {
+        let paths = write_files(&args.out, files)?;
+        let summary = RunSummary::of(&RunSeries::from_run(run, &problem.robot), &problem.robot);
+        print!("{}", run_text(&problem.robot, run.trajectory.controller.name(), &summary, &paths));
     }
     Ok(())
-}
-
-/// The lines on what smoothing cost.
-fn smoothing_text(robot: &Robot, smoothed: &SmoothedRun, path: &std::path::Path) -> String {
-    let unit = robot.length_unit.symbol();
-    let m = &smoothed.metrics;
-    let usage = &m.limit_usage;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "  smoothed        {} samples every {} s, {:.3} s (+{:.3} s), written to {}",
-        smoothed.trajectory.samples.len(),
-        smoothed.trajectory.output_period,
-        m.smoothed_duration,
-        m.added_duration,
-        path.display()
-    );
-    let _ = writeln!(
-        out,
-        "  deviation       from seam {:.3e} {unit}, from raw path {:.3e} {unit}, orientation {:.3e} rad",
-        m.max_seam_deviation, m.max_raw_path_deviation, m.max_orientation_deviation
-    );
-    let _ = writeln!(
-        out,
-        "  limit usage     velocity {:.0} %, acceleration {:.0} %, jerk {:.0} % of the limits (peak over joints)",
-        100.0 * usage.peak_velocity(),
-        100.0 * usage.peak_acceleration(),
-        100.0 * usage.peak_jerk()
-    );
-    out
-}
-
-/// The few lines printed per controller.
-fn summary_text(
-    problem: &Problem,
-    trajectory: &Trajectory,
-    summary: &Summary,
-    path: &std::path::Path,
-) -> String {
-    let robot = &problem.robot;
-    let unit = robot.length_unit.symbol();
-    let steps = trajectory.records.len().saturating_sub(1);
-    let duration = trajectory.records.last().map_or(0.0, |r| r.time);
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "{}: {steps} steps, {duration:.3} s, written to {}",
-        trajectory.controller,
-        path.display()
-    );
-    let (w_min, w_min_step) = summary.min_manipulability;
-    let (w_first, w_last) = summary.first_and_last_manipulability;
-    let _ = writeln!(
-        out,
-        "  manipulability  min {w_min:.4} {unit}^3 at step {w_min_step}, mean {:.4}, start {w_first:.4}, end {w_last:.4}",
-        summary.mean_manipulability
-    );
-    let _ = writeln!(
-        out,
-        "  tracking        max position error {:.3e} {unit}, max orientation error {:.3e} rad, max slack {:.3e}",
-        summary.max_position_error, summary.max_orientation_error, summary.max_task_residual
-    );
-    let _ = writeln!(
-        out,
-        "  position limits {}",
-        violations_text(robot, &summary.position_violations, "")
-    );
-    let _ = writeln!(
-        out,
-        "  rate limits     {}",
-        violations_text(robot, &summary.rate_violations, "/s")
-    );
-    let (median, p99, max) = summary.solve_us;
-    let _ = writeln!(
-        out,
-        "  step time       median {median:.2} us, p99 {p99:.2} us, max {max:.2} us"
-    );
-    if summary.fallback_steps > 0 || summary.acceleration_relaxed_steps > 0 {
-        let _ = writeln!(
-            out,
-            "  flagged         {} QP fallback steps, {} steps with an acceleration bound dropped",
-            summary.fallback_steps, summary.acceleration_relaxed_steps
-        );
-    }
-    out
-}
-
-/// "none", or the count, the worst excess and where it happened.
-fn violations_text(robot: &Robot, violations: &Violations, per: &str) -> String {
-    let Some((joint, step)) = violations.worst_at else {
-        return "none exceeded".to_string();
-    };
-    let spec = &robot.joints[joint];
-    let (worst, unit) = match spec.kind {
-        JointKind::Revolute => (violations.worst.to_degrees(), "deg"),
-        JointKind::Prismatic => (violations.worst, robot.length_unit.symbol()),
-    };
-    format!(
-        "{} exceeded (joint, step) pairs; worst {worst:.4} {unit}{per} beyond, joint {} `{}` at step {step}",
-        violations.count,
-        joint + 1,
-        spec.name
-    )
 }

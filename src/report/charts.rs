@@ -2,8 +2,8 @@
 //!
 //! Revolute joints are shown in degrees (deg, deg/s), prismatic ones in the length unit.
 
-use super::svg::{Forbidden, Histogram, HistogramSeries, LimitLine, LineChart, ScaleKind, Series};
-use super::{ReportInput, RunSeries, world_frame_index};
+use super::svg::{EventRow, EventStrip, Forbidden, Histogram, HistogramSeries, LimitLine, LineChart, ScaleKind, Series};
+use super::{ReportInput, RunSeries, SmoothedSeries, StepFlags, world_frame_index};
 use crate::kinematics::JointKind;
 use crate::robot::Joint;
 
@@ -33,6 +33,14 @@ pub(super) struct Charts {
     pub tilt: Option<String>,
     /// Tool position error.
     pub tracking: String,
+    /// Task velocity not achieved (slack).
+    pub slack: String,
+    /// The flagged control steps, when any step of any run was flagged.
+    pub flags: Option<String>,
+    /// Smoothed time against raw time, when a run was smoothed.
+    pub smoothing_time: Option<String>,
+    /// The smoothed tool point's distance from the seam, when a run was smoothed.
+    pub seam_deviation: Option<String>,
     /// Per-step solve time histogram.
     pub solve_time: String,
     /// One chart per joint: position against its limits.
@@ -66,25 +74,21 @@ impl Charts {
             joint_position_chart(input, j, "chart-tilt", title, HALF)
         });
 
-        let errors = runs.iter().flat_map(|run| run.pos_err.iter().copied());
-        let (smallest, largest) =
-            errors.filter(|&e| e > 0.0).fold((f64::INFINITY, 0.0f64), |(lo, hi), e| (lo.min(e), hi.max(e)));
-        let log = largest > LOG_RATIO * smallest;
-        let tracking = LineChart {
-            id: "chart-tracking".into(),
-            title: "Tool position error".into(),
-            x_title: "time (s)".into(),
-            y_title: format!("|p − p_d| ({unit}){}", if log { ", log scale" } else { "" }),
-            size: HALF,
-            y_scale: if log { ScaleKind::Log } else { ScaleKind::Linear },
-            y_from_zero: true,
-            y_min_span: 0.0,
-            series: run_series(runs, |run| run.pos_err.clone()),
-            limits: Vec::new(),
-            notes: Vec::new(),
-        }
-        .render();
-
+        let tracking = error_chart(
+            "chart-tracking",
+            "Tool position error",
+            "time (s)",
+            &format!("|p − p_d| ({unit})"),
+            run_series(runs, |run| run.pos_err.clone()),
+        );
+        let slack = error_chart(
+            "chart-slack",
+            "Task velocity not achieved (slack)",
+            "time (s)",
+            "‖v − J·qd‖",
+            run_series(runs, |run| run.slack.clone()),
+        );
+        let commanded: Vec<Vec<f64>> = runs.iter().map(RunSeries::commanded_solve_us).collect();
         let solve_time = Histogram {
             id: "chart-solve-time".into(),
             title: "Per-step solve time".into(),
@@ -96,7 +100,7 @@ impl Charts {
             series: runs
                 .iter()
                 .enumerate()
-                .map(|(i, run)| HistogramSeries { name: &run.controller, color: controller_color(i), values: &run.solve_us })
+                .map(|(i, run)| HistogramSeries { name: &run.controller, color: controller_color(i), values: &commanded[i] })
                 .collect(),
         }
         .render();
@@ -108,8 +112,138 @@ impl Charts {
             })
             .collect();
         let rates = (0..robot.dof()).map(|j| joint_rate_chart(input, j)).collect();
-        Self { manipulability, tilt, tracking, solve_time, joints, rates }
+        Self {
+            manipulability,
+            tilt,
+            tracking,
+            slack,
+            flags: flag_strip(runs),
+            smoothing_time: smoothing_time_chart(runs),
+            seam_deviation: seam_deviation_chart(input),
+            solve_time,
+            joints,
+            rates,
+        }
     }
+}
+
+/// A chart of non-negative errors of every run, on a log axis when they span more than
+/// [`LOG_RATIO`].
+fn error_chart(id: &str, title: &str, x_title: &str, y_title: &str, series: Vec<Series<'_>>) -> String {
+    let errors = series.iter().flat_map(|s| s.y.iter().copied());
+    let (smallest, largest) =
+        errors.filter(|&e| e > 0.0).fold((f64::INFINITY, 0.0f64), |(lo, hi), e| (lo.min(e), hi.max(e)));
+    let log = largest > LOG_RATIO * smallest;
+    LineChart {
+        id: id.into(),
+        title: title.into(),
+        x_title: x_title.into(),
+        y_title: format!("{y_title}{}", if log { ", log scale" } else { "" }),
+        size: HALF,
+        y_scale: if log { ScaleKind::Log } else { ScaleKind::Linear },
+        y_from_zero: true,
+        y_min_span: 0.0,
+        series,
+        limits: Vec::new(),
+        notes: Vec::new(),
+    }
+    .render()
+}
+
+/// The kinds of flag a step can carry, with their row labels.
+const FLAG_KINDS: [(&str, fn(&StepFlags) -> bool); 3] = [
+    ("QP fallback", |f| f.fallback.is_some()),
+    ("acceleration bound dropped", |f| f.acceleration_relaxed),
+    ("J⁺v exceeds a rate limit", |f| f.task_exceeds_rate_limit),
+];
+
+/// One row per run and kind of flag that occurs, marking the times of the flagged steps.
+fn flag_strip(runs: &[RunSeries]) -> Option<String> {
+    let mut rows = Vec::new();
+    for (i, run) in runs.iter().enumerate() {
+        for (kind, flagged) in FLAG_KINDS {
+            let x: Vec<f64> = run
+                .flags
+                .iter()
+                .zip(&run.t_s)
+                .filter(|(flags, _)| flags.as_ref().is_some_and(flagged))
+                .map(|(_, &t)| t)
+                .collect();
+            if !x.is_empty() {
+                rows.push(EventRow { label: format!("{}: {kind}", run.controller), series: &run.controller, color: controller_color(i), x });
+            }
+        }
+    }
+    if rows.is_empty() {
+        return None;
+    }
+    let times = runs.iter().flat_map(|run| run.t_s.iter().copied());
+    let x_range = times.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| (lo.min(t), hi.max(t)));
+    Some(
+        EventStrip {
+            id: "chart-flags".into(),
+            title: "Flagged control steps".into(),
+            x_title: "time (s)".into(),
+            width: WIDE.0,
+            x_range,
+            rows,
+        }
+        .render(),
+    )
+}
+
+/// One series per smoothed run: `values` of its smoothed trajectory against the raw time of
+/// each sample's path point.
+fn smoothed_series<'a>(runs: &'a [RunSeries], values: impl Fn(&SmoothedSeries) -> Vec<f64>) -> Vec<Series<'a>> {
+    runs.iter()
+        .enumerate()
+        .filter_map(|(i, run)| {
+            let smoothed = run.smoothed.as_ref()?;
+            let (name, color, x) = (run.controller.as_str(), controller_color(i), smoothed.joints.path_t_s.as_slice());
+            Some(Series { name, color, x, y: values(smoothed), dashed: false })
+        })
+        .collect()
+}
+
+/// The smoothed trajectories' own time against the raw time of their path point: a slope of
+/// 1 is the raw timing, steeper is slower.
+fn smoothing_time_chart(runs: &[RunSeries]) -> Option<String> {
+    let series = smoothed_series(runs, |smoothed| smoothed.joints.t_s.clone());
+    let first = series.first()?;
+    let reference = Series { name: "raw timing", color: "#9aa3ab", x: first.x, y: first.x.to_vec(), dashed: false };
+    let series = std::iter::once(reference).chain(series).collect();
+    Some(
+        LineChart {
+            id: "chart-smoothing-time".into(),
+            title: "Smoothed time along the path".into(),
+            x_title: "raw time of the path point (s)".into(),
+            y_title: "smoothed time (s)".into(),
+            size: HALF,
+            y_scale: ScaleKind::Linear,
+            y_from_zero: true,
+            y_min_span: 0.0,
+            series,
+            limits: Vec::new(),
+            notes: Vec::new(),
+        }
+        .render(),
+    )
+}
+
+/// The smoothed tool point's distance from the seam, against the raw time of its path point.
+fn seam_deviation_chart(input: &ReportInput<'_>) -> Option<String> {
+    let unit = input.robot.length_unit.symbol();
+    let series = smoothed_series(&input.runs, |smoothed| smoothed.metrics.seam_deviation.clone());
+    if series.is_empty() {
+        return None;
+    }
+    Some(error_chart(
+        "chart-seam-deviation",
+        "Smoothed tool point's distance from the seam",
+        "raw time of the path point (s)",
+        &format!("distance ({unit})"),
+        series,
+    ))
 }
 
 /// One solid series per run with `values` against its time.
@@ -157,7 +291,7 @@ fn joint_position_chart(input: &ReportInput<'_>, j: usize, id: &str, title: Stri
     let joint = &input.robot.joints[j];
     let to_display = display(joint);
     let series = joint_series(input, j, |run| {
-        let smoothed = run.smoothed.as_ref().map(|s| (s.t_s.as_slice(), s.q.as_slice())).unwrap_or((&[], &[]));
+        let smoothed = run.smoothed.as_ref().map(|s| (s.joints.path_t_s.as_slice(), s.joints.q.as_slice())).unwrap_or((&[], &[]));
         [(run.t_s.as_slice(), run.q.as_slice()), smoothed]
     });
     let unit = position_unit(joint, input.robot.length_unit.symbol());
@@ -182,7 +316,7 @@ fn joint_rate_chart(input: &ReportInput<'_>, j: usize) -> String {
     let joint = &input.robot.joints[j];
     let to_display = display(joint);
     let series = joint_series(input, j, |run| {
-        let smoothed = run.smoothed.as_ref().map(|s| (s.t_s.as_slice(), s.qd.as_slice())).unwrap_or((&[], &[]));
+        let smoothed = run.smoothed.as_ref().map(|s| (s.joints.path_t_s.as_slice(), s.joints.qd.as_slice())).unwrap_or((&[], &[]));
         [(run.t_s.as_slice(), run.qd.as_slice()), smoothed]
     });
     let unit = format!("{}/s", position_unit(joint, input.robot.length_unit.symbol()));

@@ -4,12 +4,13 @@
 use std::fmt::Write as _;
 
 use super::charts::{Charts, controller_color};
+use super::format::step_ranges;
+use super::narrative::Narrative;
 use super::scene::SceneData;
 use super::svg::escape;
-use super::{ReportInput, RunSummary, world_frame_index};
+use super::table::{FigureTable, Row};
+use super::{ReportInput, RunSummary, subtitle, world_frame_index};
 use crate::error::Result;
-use crate::kinematics::JointKind;
-use crate::robot::Robot;
 
 const STYLE: &str = include_str!("style.css");
 const VIEWER: &str = include_str!("viewer.js");
@@ -18,6 +19,7 @@ const VIEWER: &str = include_str!("viewer.js");
 pub(super) fn page(input: &ReportInput<'_>) -> Result<String> {
     let scene = SceneData::new(input)?.to_script_json()?;
     let charts = Charts::new(input);
+    let summaries: Vec<RunSummary> = input.runs.iter().map(|run| RunSummary::of(run, input.robot)).collect();
     let title = escape(&input.title);
     let mut html = String::with_capacity(scene.len() + (1 << 20));
     let _ = write!(
@@ -44,7 +46,8 @@ pub(super) fn page(input: &ReportInput<'_>) -> Result<String> {
         subtitle = escape(&subtitle(input)),
         legend = legend(input),
     );
-    html.push_str(&summary_section(input));
+    html.push_str(&summary_section(&FigureTable::new(input, &summaries)));
+    html.push_str(&narrative_section(input, &Narrative::new(input, &summaries)));
     html.push_str(&viewer_section(input));
     let _ = write!(html, "<section id=\"manipulability\">\n{}\n</section>\n", charts.manipulability);
     html.push_str("<section id=\"tilt-and-tracking\" class=\"pair\">\n");
@@ -52,9 +55,16 @@ pub(super) fn page(input: &ReportInput<'_>) -> Result<String> {
         let _ = writeln!(html, "<div class=\"card\">{tilt}</div>");
     }
     let _ = write!(html, "<div class=\"card\">{}</div>\n</section>\n", charts.tracking);
+    html.push_str(&flags_section(input, &summaries, &charts));
     grid_section(&mut html, "joint-positions", "Joint positions against their limits", &charts.joints);
     grid_section(&mut html, "joint-rates", "Joint rates against their limits", &charts.rates);
-    let _ = write!(html, "<section id=\"solve-time\">\n{}\n</section>\n", charts.solve_time);
+    if let (Some(time), Some(deviation)) = (&charts.smoothing_time, &charts.seam_deviation) {
+        let _ = write!(
+            html,
+            "<section id=\"smoothing\">\n<h2>Smoothing</h2>\n<p class=\"hint\">The jerk-limited trajectories run on their own clock; both charts place each sample at the raw time of the point of the path it is on (the joint charts above draw them dashed the same way). On the left, a line steeper than the grey raw timing is where smoothing slows down.</p>\n<div class=\"pair\"><div class=\"card\">{time}</div><div class=\"card\">{deviation}</div></div>\n</section>\n"
+        );
+    }
+    let _ = write!(html, "<section id=\"solve-time\" class=\"timing\">\n{}\n</section>\n", charts.solve_time);
     let _ = write!(
         html,
         r#"</main>
@@ -71,22 +81,6 @@ Joint angles are shown in degrees; inside the planner they are radians.</footer>
     Ok(html)
 }
 
-fn subtitle(input: &ReportInput<'_>) -> String {
-    let robot = input.robot;
-    let positioner = robot.joints.iter().filter(|j| j.positioner).count();
-    let steps = input.runs.iter().map(|r| r.len()).max().unwrap_or(0);
-    format!(
-        "{} · {} joints ({} positioner, {} arm) · lengths in {} · {} controllers, up to {} steps",
-        robot.name,
-        robot.dof(),
-        positioner,
-        robot.dof() - positioner,
-        robot.length_unit.symbol(),
-        input.runs.len(),
-        steps
-    )
-}
-
 fn swatch(index: usize) -> String {
     format!(r#"<span class="swatch" style="background:{}"></span>"#, controller_color(index))
 }
@@ -100,72 +94,82 @@ fn legend(input: &ReportInput<'_>) -> String {
         .collect()
 }
 
-/// `value` with `digits` significant digits, plain for ordinary magnitudes.
-fn significant(value: f64, digits: usize) -> String {
-    if value == 0.0 {
-        return "0".to_string();
+fn summary_section(table: &FigureTable) -> String {
+    let mut html = String::from("<section id=\"summary\">\n<h2>Summary</h2>\n<table class=\"summary\">\n<thead><tr><th>figure</th>");
+    for (i, controller) in table.controllers.iter().enumerate() {
+        let _ = write!(html, "<th>{}{}</th>", swatch(i), escape(controller));
     }
-    let magnitude = value.abs().log10().floor() as i32;
-    if !(-3..6).contains(&magnitude) {
-        return format!("{value:.prec$e}", prec = digits.saturating_sub(1));
-    }
-    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
-    format!("{value:.decimals$}")
-}
-
-/// A joint value (rad / length unit) in the unit the page shows (deg / length unit).
-fn joint_amount(robot: &Robot, joint: usize, value: f64) -> String {
-    match robot.joints[joint].kind {
-        JointKind::Revolute => format!("{}°", significant(value.to_degrees(), 3)),
-        JointKind::Prismatic => format!("{} {}", significant(value, 3), robot.length_unit.symbol()),
-    }
-}
-
-fn summary_section(input: &ReportInput<'_>) -> String {
-    let robot = input.robot;
-    let unit = robot.length_unit.symbol();
-    let mut html = format!(
-        r#"<section id="summary">
-<h2>Summary</h2>
-<table class="summary">
-<thead><tr><th>controller</th><th>steps</th><th>min w ({unit}³)</th><th>at t (s)</th><th>mean w ({unit}³)</th><th>max position error ({unit})</th><th>position-limit violations</th><th>peak rate / limit</th><th>solve time median · p99 · max (µs)</th></tr></thead>
-<tbody>
-"#
-    );
-    for (i, run) in input.runs.iter().enumerate() {
-        let summary = RunSummary::of(run, robot);
-        let violations = match summary.worst_position_violation {
-            None => "none".to_string(),
-            Some((joint, amount)) => format!(
-                "{} steps; worst q{} {} by {}",
-                summary.position_violation_steps,
-                joint + 1,
-                escape(&robot.joints[joint].name),
-                joint_amount(robot, joint, amount)
-            ),
-        };
-        let (rate_joint, usage) = summary.peak_rate_usage;
-        let rate_class = if usage > 1.0 + 1e-9 { " class=\"bad\"" } else { "" };
-        let violation_class = if summary.position_violation_steps > 0 { " class=\"bad\"" } else { "" };
-        let _ = writeln!(
-            html,
-            "<tr><td>{}{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{}</td><td>{}</td><td{violation_class}>{violations}</td><td{rate_class}>{:.0} % (q{} {})</td><td>{} · {} · {}</td></tr>",
-            swatch(i),
-            escape(&run.controller),
-            run.len(),
-            significant(summary.min_manipulability, 3),
-            run.t_s[summary.min_manipulability_step],
-            significant(summary.mean_manipulability, 3),
-            significant(summary.max_pos_err, 2),
-            100.0 * usage,
-            rate_joint + 1,
-            escape(&robot.joints[rate_joint].name),
-            significant(summary.solve_us_median, 3),
-            significant(summary.solve_us_p99, 3),
-            significant(summary.solve_us_max, 3),
-        );
+    html.push_str("</tr></thead>\n<tbody>\n");
+    let columns = table.controllers.len() + 1;
+    for row in &table.rows {
+        match row {
+            Row::Section(title) => {
+                let _ = writeln!(html, "<tr class=\"section\"><th colspan=\"{columns}\">{}</th></tr>", escape(title));
+            }
+            Row::Figure { label, cells, timing } => {
+                let class = if *timing { " class=\"timing\"" } else { "" };
+                let _ = write!(html, "<tr{class}><td>{}</td>", escape(label));
+                for cell in cells {
+                    let bad = if cell.bad { " class=\"bad\"" } else { "" };
+                    let _ = write!(html, "<td{bad}>{}</td>", escape(&cell.text));
+                }
+                html.push_str("</tr>\n");
+            }
+        }
     }
     html.push_str("</tbody>\n</table>\n</section>\n");
+    html
+}
+
+fn narrative_section(input: &ReportInput<'_>, narrative: &Narrative) -> String {
+    let mut html = String::from("<section id=\"narrative\">\n<h2>What happened</h2>\n");
+    for (i, (run, paragraph)) in input.runs.iter().zip(&narrative.runs).enumerate() {
+        let _ = writeln!(html, "<p>{}<b>{}.</b> {}</p>", swatch(i), escape(&run.controller), escape(paragraph));
+    }
+    if !narrative.comparison.is_empty() {
+        let _ = writeln!(html, "<p class=\"comparison\"><b>Comparison.</b> {}</p>", escape(&narrative.comparison));
+    }
+    let _ = writeln!(html, "<p class=\"timing\">{}</p>", escape(&narrative.timing));
+    html.push_str("</section>\n");
+    html
+}
+
+/// The slack chart and the flagged steps: a strip chart of their times and, per run, their
+/// ranges.
+fn flags_section(input: &ReportInput<'_>, summaries: &[RunSummary], charts: &Charts) -> String {
+    let mut html = format!(
+        "<section id=\"slack-and-flags\">\n<h2>Slack and flagged steps</h2>\n<div class=\"pair\"><div class=\"card\">{}</div>\n<div class=\"flag-list\">\n",
+        charts.slack
+    );
+    let mut any = false;
+    for (i, (run, summary)) in input.runs.iter().zip(summaries).enumerate() {
+        for (kind, flagged) in [
+            ("QP fallback", &summary.fallback_steps),
+            ("acceleration bound dropped", &summary.acceleration_relaxed_steps),
+            ("J⁺v alone exceeds a rate limit", &summary.task_exceeds_rate_limit_steps),
+        ] {
+            if flagged.is_empty() {
+                continue;
+            }
+            any = true;
+            let _ = writeln!(
+                html,
+                "<p>{}<b>{}</b> · {kind}: {} steps ({})</p>",
+                swatch(i),
+                escape(&run.controller),
+                flagged.len(),
+                escape(&step_ranges(flagged, 12))
+            );
+        }
+    }
+    if !any {
+        html.push_str("<p class=\"none\">No control step of any controller was flagged: no QP fallback, no acceleration bound dropped, no task velocity beyond a rate limit.</p>\n");
+    }
+    html.push_str("</div></div>\n");
+    if let Some(flags) = &charts.flags {
+        let _ = writeln!(html, "<div class=\"card\">{flags}</div>");
+    }
+    html.push_str("</section>\n");
     html
 }
 

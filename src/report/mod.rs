@@ -1,14 +1,25 @@
-//! The comparison report: one self-contained HTML page with charts and a 3-D view of the cell.
+//! The comparison report: one self-contained HTML page with charts and a 3-D view of the cell,
+//! and the same figures and findings as a Markdown file.
 //!
 //! The input is plain data ([`ReportInput`]: the robot, the seam and one [`RunSeries`] per
 //! controller), independent of how the controllers work, so that anything that produced a
-//! trajectory can be reported. [`render_html`] turns it into the page, [`write_html`] writes it
-//! atomically, and [`RunSummary`] computes the figures the page's table shows (also usable for
-//! a text report).
+//! trajectory can be reported; [`RunSeries::from_trajectory`] and [`ReportInput::for_problem`]
+//! make it from the planner's output. [`RunSummary`] computes every figure of one run — the one
+//! place they are computed: the console summary of `run` and `compare`, the table of
+//! `report.md` and the table of `report.html` all show its fields. [`render_markdown`] and
+//! [`render_html`] turn the input into the two documents (the table and the paragraphs on what
+//! happened are built once, in `table` and `narrative`, and only laid out twice), and
+//! [`write_markdown`], [`write_html`] write them atomically.
 //!
 //! The page needs nothing at view time: the charts are inline SVG generated here ([`svg`]), the
 //! 3-D view is a hand-written canvas script (`viewer.js`) fed with frame poses computed here by
 //! [`crate::kinematics::forward_kinematics`], and all data is embedded as JSON.
+//!
+//! ## Time axes
+//! Every line chart is drawn against the raw trajectory's time, so that one time cursor fits
+//! them all. A smoothed trajectory runs on its own, longer clock; its samples are drawn at the
+//! raw time of the point of the path they are on ([`JointTrajectory::path_t_s`]), and a chart
+//! of its own clock against that raw time shows where smoothing slows down.
 //!
 //! ## The 3-D view's world frame
 //! The chain's reference frame is on the positioner table, which moves. The view instead keeps
@@ -21,19 +32,30 @@
 //! frame.
 
 mod charts;
+mod format;
 mod html;
+mod markdown;
+mod narrative;
 mod scene;
+mod series;
 mod summary;
 pub mod svg;
+mod table;
 
 use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::output::write_atomically;
 use crate::robot::Robot;
+use crate::smoothing::{SmoothingMethod, SmoothingMetrics};
 
+pub use markdown::{render_markdown, write_markdown};
+pub use series::problem_name;
 pub use scene::{FRAME_ROTATION_QUANTUM, frame_length_quantum, world_frame_index, world_frames};
-pub use summary::{RunSummary, nearest_rank_percentile};
+pub use summary::{
+    Bound, JointPeak, JointViolation, LIMIT_TOLERANCE, RunSummary, SmoothingSummary,
+    Violations, nearest_rank_percentile,
+};
 
 /// Everything the report shows.
 #[derive(Debug, Clone)]
@@ -50,7 +72,8 @@ pub struct ReportInput<'a> {
     pub runs: Vec<RunSeries>,
 }
 
-/// One controller's trajectory, one entry per control step.
+/// One controller's trajectory, one entry per record: the state at the start of each control
+/// step, and the final state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSeries {
     /// Controller name (`pinv`, `projection`, `qp`, ...), shown in legends and the selector.
@@ -59,17 +82,51 @@ pub struct RunSeries {
     pub t_s: Vec<f64>,
     /// Joint values at each step (rad / length unit), `robot.dof()` per step.
     pub q: Vec<Vec<f64>>,
-    /// Joint rates at each step (rad/s / length unit per s), `robot.dof()` per step.
+    /// Joint rates commanded at each step (rad/s / length unit per s), `robot.dof()` per step.
     pub qd: Vec<Vec<f64>>,
     /// Manipulability `w = sqrt(det(J Jᵀ))` at each step (length³).
     pub manipulability: Vec<f64>,
+    /// Smallest singular value of the 6×n Jacobian at each step (≥ 0; its columns mix
+    /// length units per rad and plain numbers, as the Jacobian's rows do).
+    pub sigma_min: Vec<f64>,
     /// Tool-point position error at each step (length unit, ≥ 0).
     pub pos_err: Vec<f64>,
+    /// Tool orientation error at each step (rad, ≥ 0).
+    pub ori_err: Vec<f64>,
+    /// Task velocity not achieved at each step, `‖v − J qd‖` (the QP's slack norm; length
+    /// unit/s and rad/s mixed, as the task rows are; ≥ 0).
+    pub slack: Vec<f64>,
     /// Wall time of each step's controller work (µs, ≥ 0).
     pub solve_us: Vec<f64>,
-    /// The time-optimal smoothed version of the trajectory, when one was made; drawn dashed
-    /// on the joint charts.
-    pub smoothed: Option<JointTrajectory>,
+    /// What each step had to give up; `None` for a record without a command of its own (the
+    /// final state, at rest), which also has no solve time that counts.
+    pub flags: Vec<Option<StepFlags>>,
+    /// The jerk-limited version of the trajectory and what it cost, when one was made.
+    pub smoothed: Option<SmoothedSeries>,
+}
+
+/// What a control step had to give up to produce its command.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StepFlags {
+    /// The solver failed and a fallback step was used; the failure's name (as in the CSV's
+    /// `fallback_<name>` status).
+    pub fallback: Option<&'static str>,
+    /// An acceleration bound was dropped for at least one joint.
+    pub acceleration_relaxed: bool,
+    /// The task velocity alone needed more than a joint's rate limit.
+    pub task_exceeds_rate_limit: bool,
+}
+
+/// A smoothed trajectory: its samples and what smoothing cost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmoothedSeries {
+    /// How it was smoothed.
+    pub method: SmoothingMethod,
+    /// Its samples, on its own time grid.
+    pub joints: JointTrajectory,
+    /// Deviation from the seam (one per sample) and from the raw path, added duration, limit
+    /// usage, as [`crate::smoothing::smoothing_metrics`] measured them.
+    pub metrics: SmoothingMetrics,
 }
 
 /// Joint values and rates on a time grid of its own.
@@ -77,6 +134,8 @@ pub struct RunSeries {
 pub struct JointTrajectory {
     /// Time of each sample (s), increasing.
     pub t_s: Vec<f64>,
+    /// The raw time of the point of the path each sample is on (s), non-decreasing.
+    pub path_t_s: Vec<f64>,
     /// Joint values (rad / length unit), `robot.dof()` per sample.
     pub q: Vec<Vec<f64>>,
     /// Joint rates (rad/s / length unit per s), `robot.dof()` per sample.
@@ -93,11 +152,32 @@ pub fn render_html(input: &ReportInput<'_>) -> Result<String> {
 
 /// Writes [`render_html`]'s page to `path` atomically: on failure `path` is left as it was.
 pub fn write_html(path: &Path, input: &ReportInput<'_>) -> Result<()> {
-    let page = render_html(input)?;
+    write_document(path, &render_html(input)?)
+}
+
+/// Writes `text` to `path` atomically.
+fn write_document(path: &Path, text: &str) -> Result<()> {
     write_atomically(path, |out| {
-        out.write_all(page.as_bytes())
+        out.write_all(text.as_bytes())
             .map_err(|source| Error::Io { path: path.to_path_buf(), action: "cannot write", source })
     })
+}
+
+/// One line on the robot and the runs, under the title of both documents.
+fn subtitle(input: &ReportInput<'_>) -> String {
+    let robot = input.robot;
+    let positioner = robot.joints.iter().filter(|j| j.positioner).count();
+    let steps = input.runs.iter().map(|r| r.len()).max().unwrap_or(0);
+    format!(
+        "{} · {} joints ({} positioner, {} arm) · lengths in {} · {} controllers, up to {} steps",
+        robot.name,
+        robot.dof(),
+        positioner,
+        robot.dof() - positioner,
+        robot.length_unit.symbol(),
+        input.runs.len(),
+        steps
+    )
 }
 
 impl ReportInput<'_> {
@@ -122,14 +202,19 @@ impl ReportInput<'_> {
 }
 
 impl RunSeries {
-    /// Number of steps.
+    /// Number of records.
     pub fn len(&self) -> usize {
         self.t_s.len()
     }
 
-    /// Whether the run has no step.
+    /// Whether the run has no record.
     pub fn is_empty(&self) -> bool {
         self.t_s.is_empty()
+    }
+
+    /// The solve times of the records that carry a command of their own (µs).
+    pub fn commanded_solve_us(&self) -> Vec<f64> {
+        self.solve_us.iter().zip(&self.flags).filter(|(_, flags)| flags.is_some()).map(|(&us, _)| us).collect()
     }
 
     fn validate(&self, robot: &Robot) -> Result<()> {
@@ -140,22 +225,60 @@ impl RunSeries {
         check_time(&what, "t_s", &self.t_s)?;
         check_joint_rows(&what, "q", &self.q, self.len(), robot.dof())?;
         check_joint_rows(&what, "qd", &self.qd, self.len(), robot.dof())?;
-        for (field, values) in
-            [("manipulability", &self.manipulability), ("pos_err", &self.pos_err), ("solve_us", &self.solve_us)]
-        {
-            check_column(&what, field, values, self.len())?;
-            if let Some(step) = values.iter().position(|&v| v < 0.0) {
-                return Err(invalid(&format!("{what} {field}[{step}]"), "is negative"));
-            }
+        for (field, values) in [
+            ("manipulability", &self.manipulability),
+            ("sigma_min", &self.sigma_min),
+            ("pos_err", &self.pos_err),
+            ("ori_err", &self.ori_err),
+            ("slack", &self.slack),
+            ("solve_us", &self.solve_us),
+        ] {
+            check_nonnegative(&what, field, values, self.len())?;
+        }
+        if self.flags.len() != self.len() {
+            let reason = format!("has {} values for {} steps", self.flags.len(), self.len());
+            return Err(invalid(&format!("{what} flags"), &reason));
         }
         if let Some(smoothed) = &self.smoothed {
-            let what = format!("{what} smoothed");
-            if smoothed.t_s.is_empty() {
-                return Err(invalid(&what, "has no samples"));
+            smoothed.validate(&format!("{what} smoothed"), robot)?;
+        }
+        Ok(())
+    }
+}
+
+impl SmoothedSeries {
+    fn validate(&self, what: &str, robot: &Robot) -> Result<()> {
+        let joints = &self.joints;
+        let samples = joints.t_s.len();
+        if samples == 0 {
+            return Err(invalid(what, "has no samples"));
+        }
+        check_time(what, "t_s", &joints.t_s)?;
+        check_column(what, "path_t_s", &joints.path_t_s, samples)?;
+        if let Some(i) = joints.path_t_s.windows(2).position(|pair| pair[1] < pair[0]) {
+            return Err(invalid(&format!("{what} path_t_s[{}]", i + 1), "decreases"));
+        }
+        check_joint_rows(what, "q", &joints.q, samples, robot.dof())?;
+        check_joint_rows(what, "qd", &joints.qd, samples, robot.dof())?;
+        let metrics = &self.metrics;
+        check_nonnegative(what, "seam_deviation", &metrics.seam_deviation, samples)?;
+        let usage = &metrics.limit_usage;
+        for (field, values) in
+            [("velocity usage", &usage.velocity), ("acceleration usage", &usage.acceleration), ("jerk usage", &usage.jerk)]
+        {
+            check_nonnegative(what, field, values, robot.dof())?;
+        }
+        for (field, value) in [
+            ("max_seam_deviation", metrics.max_seam_deviation),
+            ("max_raw_path_deviation", metrics.max_raw_path_deviation),
+            ("max_orientation_deviation", metrics.max_orientation_deviation),
+            ("raw_duration", metrics.raw_duration),
+            ("smoothed_duration", metrics.smoothed_duration),
+            ("added_duration", metrics.added_duration),
+        ] {
+            if !value.is_finite() {
+                return Err(invalid(&format!("{what} {field}"), "is not finite"));
             }
-            check_time(&what, "t_s", &smoothed.t_s)?;
-            check_joint_rows(&what, "q", &smoothed.q, smoothed.t_s.len(), robot.dof())?;
-            check_joint_rows(&what, "qd", &smoothed.qd, smoothed.t_s.len(), robot.dof())?;
         }
         Ok(())
     }
@@ -172,6 +295,14 @@ fn check_column(what: &str, field: &str, values: &[f64], steps: usize) -> Result
     }
     match values.iter().position(|v| !v.is_finite()) {
         Some(step) => Err(invalid(&format!("{what} {field}[{step}]"), "is not finite")),
+        None => Ok(()),
+    }
+}
+
+fn check_nonnegative(what: &str, field: &str, values: &[f64], count: usize) -> Result<()> {
+    check_column(what, field, values, count)?;
+    match values.iter().position(|&v| v < 0.0) {
+        Some(i) => Err(invalid(&format!("{what} {field}[{i}]"), "is negative")),
         None => Ok(()),
     }
 }

@@ -133,6 +133,37 @@ pub struct HistogramSeries<'a> {
     pub values: &'a [f64],
 }
 
+/// Marks at the times of events (flagged control steps), one row per series, against a time
+/// axis shared with the line charts (it carries the same `data-*` attributes and cursor).
+#[derive(Debug, Clone)]
+pub struct EventStrip<'a> {
+    /// Element id.
+    pub id: String,
+    /// Title above the plot.
+    pub title: String,
+    /// x-axis title, with unit.
+    pub x_title: String,
+    /// viewBox width; the height follows from the number of rows.
+    pub width: f64,
+    /// The x range shown (data units).
+    pub x_range: (f64, f64),
+    /// The rows, top to bottom.
+    pub rows: Vec<EventRow<'a>>,
+}
+
+/// One row of an [`EventStrip`].
+#[derive(Debug, Clone)]
+pub struct EventRow<'a> {
+    /// Label drawn left of the row.
+    pub label: String,
+    /// Series name (`data-series`).
+    pub series: &'a str,
+    /// CSS colour of the marks.
+    pub color: &'a str,
+    /// Times of the events (data units).
+    pub x: Vec<f64>,
+}
+
 /// Escapes text for SVG/HTML text and attribute values.
 pub fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
@@ -449,11 +480,64 @@ fn clip(svg: &mut String, id: &str, frame: Frame) -> String {
     clip_id
 }
 
+/// The `data-*` attributes that let the page's script map a time onto the plot.
+fn time_axis_data(frame: Frame, x_axis: &Axis) -> String {
+    format!(
+        r#" data-plot-left="{:.1}" data-plot-right="{:.1}" data-x-min="{}" data-x-max="{}""#,
+        frame.left, frame.right, x_axis.lo, x_axis.hi
+    )
+}
+
+/// The hidden vertical line the page's script moves to the current time.
+fn time_cursor(svg: &mut String, frame: Frame) {
+    let _ = write!(
+        svg,
+        r##"<line class="cursor" x1="0" y1="{:.1}" x2="0" y2="{:.1}" stroke="#222" stroke-width="1" stroke-opacity="0.55" visibility="hidden"/>"##,
+        frame.top,
+        frame.bottom
+    );
+}
+
 fn min_max(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     values.fold(None, |range, v| match range {
         None => Some((v, v)),
         Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
     })
+}
+
+/// The points of a polyline (in pixels) that matter at one-pixel resolution: of each run of
+/// consecutive points in the same pixel column, the first, the lowest, the highest and the
+/// last, in their order. The drawn line covers the same pixels; a series of many more samples
+/// than the chart has columns (a smoothed trajectory) then costs a few points per column.
+fn thinned(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
+    let mut kept: Vec<(f64, f64)> = Vec::new();
+    let mut column: Vec<(f64, f64)> = Vec::new();
+    let flush = |column: &mut Vec<(f64, f64)>, kept: &mut Vec<(f64, f64)>| {
+        if column.len() <= 4 {
+            kept.append(column);
+            return;
+        }
+        let lowest = (0..column.len()).max_by(|&a, &b| column[a].1.total_cmp(&column[b].1)).unwrap_or(0);
+        let highest = (0..column.len()).min_by(|&a, &b| column[a].1.total_cmp(&column[b].1)).unwrap_or(0);
+        let mut picks = [0, lowest, highest, column.len() - 1];
+        picks.sort_unstable();
+        let mut previous = None;
+        for i in picks {
+            if previous != Some(i) {
+                kept.push(column[i]);
+            }
+            previous = Some(i);
+        }
+        column.clear();
+    };
+    for point in points {
+        if column.last().is_some_and(|last: &(f64, f64)| last.0.floor() != point.0.floor()) {
+            flush(&mut column, &mut kept);
+        }
+        column.push(point);
+    }
+    flush(&mut column, &mut kept);
+    kept
 }
 
 impl LineChart<'_> {
@@ -500,10 +584,7 @@ impl LineChart<'_> {
         let x_target = ((frame.right - frame.left) / X_TICK_SPACING).round() as usize;
         let x_axis = Axis::new(ScaleKind::Linear, x_range.0, x_range.1, x_target, true).placed(frame.left, frame.right);
 
-        let data = format!(
-            r#" data-plot-left="{:.1}" data-plot-right="{:.1}" data-x-min="{}" data-x-max="{}""#,
-            frame.left, frame.right, x_axis.lo, x_axis.hi
-        );
+        let data = time_axis_data(frame, &x_axis);
         let mut svg = String::new();
         open_svg(&mut svg, &self.id, "line-chart", self.size, &data);
         let clip_id = clip(&mut svg, &self.id, frame);
@@ -544,9 +625,11 @@ impl LineChart<'_> {
         }
         let _ = write!(svg, r#"<g clip-path="url(#{clip_id})">"#);
         for series in &self.series {
-            let mut d = String::with_capacity(series.y.len() * 14);
-            for (i, (&x, &y)) in series.x.iter().zip(&series.y).enumerate() {
-                let _ = write!(d, "{}{:.1},{:.1}", if i == 0 { 'M' } else { 'L' }, x_axis.map(x), y_axis.map(y));
+            let points = series.x.iter().zip(&series.y).map(|(&x, &y)| (x_axis.map(x), y_axis.map(y)));
+            let points = thinned(points);
+            let mut d = String::with_capacity(points.len() * 14);
+            for (i, (x, y)) in points.into_iter().enumerate() {
+                let _ = write!(d, "{}{x:.1},{y:.1}", if i == 0 { 'M' } else { 'L' });
             }
             let dash = if series.dashed { r#" stroke-dasharray="5 3""# } else { "" };
             let _ = write!(
@@ -567,12 +650,7 @@ impl LineChart<'_> {
                 escape(&self.notes.join("; "))
             );
         }
-        let _ = write!(
-            svg,
-            r##"<line class="cursor" x1="0" y1="{:.1}" x2="0" y2="{:.1}" stroke="#222" stroke-width="1" stroke-opacity="0.55" visibility="hidden"/>"##,
-            frame.top,
-            frame.bottom
-        );
+        time_cursor(&mut svg, frame);
         svg.push_str("</svg>");
         svg
     }
@@ -662,6 +740,66 @@ impl Histogram<'_> {
     }
 }
 
+/// Height of one row of an [`EventStrip`] (viewBox px).
+const EVENT_ROW: f64 = 24.0;
+
+impl EventStrip<'_> {
+    /// The chart as one `<svg>` element.
+    pub fn render(&self) -> String {
+        let (header_svg, header_rows) = header(&self.title, &[], self.width);
+        let top = header_rows as f64 * HEADER_ROW + 10.0;
+        let height = top + self.rows.len().max(1) as f64 * EVENT_ROW + 40.0;
+        let label_chars = self.rows.iter().map(|r| r.label.chars().count()).max().unwrap_or(1);
+        let frame = Frame {
+            left: 14.0 + label_chars as f64 * LABEL_FONT * CHAR_WIDTH,
+            top,
+            right: self.width - 14.0,
+            bottom: height - 40.0,
+        };
+        let x_target = ((frame.right - frame.left) / X_TICK_SPACING).round() as usize;
+        let x_axis =
+            Axis::new(ScaleKind::Linear, self.x_range.0, self.x_range.1, x_target, true).placed(frame.left, frame.right);
+        let data = time_axis_data(frame, &x_axis);
+        let mut svg = String::new();
+        open_svg(&mut svg, &self.id, "line-chart event-strip", (self.width, height), &data);
+        svg.push_str(&header_svg);
+        for (i, row) in self.rows.iter().enumerate() {
+            let (y0, y1) = (frame.top + i as f64 * EVENT_ROW, frame.top + (i + 1) as f64 * EVENT_ROW);
+            if i % 2 == 0 {
+                let _ = write!(
+                    svg,
+                    r##"<rect x="{:.1}" y="{y0:.1}" width="{:.1}" height="{EVENT_ROW}" fill="#f3f5f7"/>"##,
+                    frame.left,
+                    frame.right - frame.left
+                );
+            }
+            let _ = write!(
+                svg,
+                r#"<text x="{:.1}" y="{:.1}" font-size="{LABEL_FONT}" text-anchor="end">{}</text>"#,
+                frame.left - 6.0,
+                0.5 * (y0 + y1) + 4.0,
+                escape(&row.label)
+            );
+            let mut d = String::new();
+            for &x in &row.x {
+                let _ = write!(d, "M{:.1},{:.1}V{:.1}", x_axis.map(x), y0 + 4.0, y1 - 4.0);
+            }
+            let _ = write!(
+                svg,
+                r#"<path class="series" data-series="{}" d="{d}" fill="none" stroke="{}" stroke-width="1.5"/>"#,
+                escape(row.series),
+                escape(row.color)
+            );
+        }
+        // Rows have no y axis: an axis without ticks draws only the frame and the x axis.
+        let rows_axis = Axis { kind: ScaleKind::Linear, lo: 0.0, hi: 1.0, ticks: Vec::new(), exponent: 0, pixel_lo: 0.0, pixel_hi: 1.0 };
+        axes(&mut svg, frame, &x_axis, &rows_axis, &self.x_title, "", (self.width, height));
+        time_cursor(&mut svg, frame);
+        svg.push_str("</svg>");
+        svg
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -713,6 +851,18 @@ mod tests {
         let axis = Axis::log(3e-6, 4e-3, false);
         let labels: Vec<&str> = axis.ticks.iter().filter_map(|(_, l)| l.as_deref()).collect();
         assert_eq!(labels, ["10⁻⁶", "10⁻⁵", "10⁻⁴", "10⁻³", "0.01"]);
+    }
+
+    #[test]
+    fn thinning_keeps_each_columns_extremes_in_order() {
+        // Ten points in column 3, rising then falling; then two points in column 4.
+        let mut points: Vec<(f64, f64)> = (0..10).map(|i| (3.0 + 0.05 * i as f64, [5, 4, 2, 1, 3, 6, 9, 8, 7, 7][i] as f64)).collect();
+        points.extend([(4.2, 1.0), (4.5, 2.0)]);
+        let kept = thinned(points.iter().copied());
+        assert_eq!(kept, [points[0], points[3], points[6], points[9], points[10], points[11]]);
+        // Sparse points are all kept.
+        let sparse: Vec<(f64, f64)> = (0..20).map(|i| (2.0 * i as f64, i as f64)).collect();
+        assert_eq!(thinned(sparse.iter().copied()), sparse);
     }
 
     #[test]

@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector, Rotation3};
 use rp_planner::kinematics::rotation_vector;
-use rp_planner::report::{JointTrajectory, ReportInput, RunSeries};
+use rp_planner::report::{JointTrajectory, ReportInput, RunSeries, SmoothedSeries, StepFlags};
+use rp_planner::smoothing::{LimitUsage, SmoothingMethod, SmoothingMetrics};
 use rp_planner::{Problem, Robot};
 
 /// The paper's start configuration of example 1 (rad), from `shared/paper/NOTES.md`.
@@ -29,8 +30,9 @@ pub fn paper_seam() -> Vec<[f64; 3]> {
 }
 
 /// A smooth joint motion around the example-1 start: `q_j(t) = q0_j + a_j sin(ω_j t + φ_j)`,
-/// with its exact derivative as rates, the robot's real manipulability at each step, and
-/// made-up but positive errors and solve times. `variant` changes amplitudes and phases.
+/// with its exact derivative as rates, the robot's real manipulability and σ_min at each step,
+/// and made-up but positive errors, slacks and solve times; every step carries a command with
+/// nothing flagged. `variant` changes amplitudes and phases.
 pub fn smooth_run(robot: &Robot, controller: &str, variant: usize, steps: usize) -> RunSeries {
     let dof = robot.dof();
     let amplitude = |j: usize| 0.15 + 0.05 * ((j + variant) % 4) as f64;
@@ -45,15 +47,33 @@ pub fn smooth_run(robot: &Robot, controller: &str, variant: usize, steps: usize)
         .iter()
         .map(|&t| (0..dof).map(|j| amplitude(j) * omega(j) * (omega(j) * t + phase(j)).cos()).collect())
         .collect();
-    let manipulability = q.iter().map(|q| robot.configuration(q).expect("dof matches").manipulability()).collect();
+    let configurations: Vec<_> = q.iter().map(|q| robot.configuration(q).expect("dof matches")).collect();
+    let manipulability = configurations.iter().map(|c| c.manipulability()).collect();
+    let sigma_min = configurations.iter().map(|c| c.singular_values().smallest()).collect();
     let pos_err = t_s.iter().map(|&t| 1e-5 * (1.5 + (0.7 * t + variant as f64).sin())).collect();
+    let ori_err = t_s.iter().map(|&t| 1e-7 * (1.5 + (0.3 * t + variant as f64).cos())).collect();
+    let slack = t_s.iter().map(|&t| 1e-9 * (2.0 + (1.1 * t).sin())).collect();
     let solve_us = (0..steps).map(|k| 4.0 * (1.0 + variant as f64) * (1.0 + 0.5 * ((k * 7919) % 101) as f64 / 101.0)).collect();
-    RunSeries { controller: controller.to_string(), t_s, q, qd, manipulability, pos_err, solve_us, smoothed: None }
+    RunSeries {
+        controller: controller.to_string(),
+        t_s,
+        q,
+        qd,
+        manipulability,
+        sigma_min,
+        pos_err,
+        ori_err,
+        slack,
+        solve_us,
+        flags: vec![Some(StepFlags::default()); steps],
+        smoothed: None,
+    }
 }
 
 /// A resampled copy of `run`'s joints at half its period, as a stand-in smoothed trajectory
-/// (linear interpolation of q; rates by central differences).
-pub fn resampled(run: &RunSeries) -> JointTrajectory {
+/// (linear interpolation of q; rates by central differences; path time = time), with made-up
+/// but consistent smoothing metrics.
+pub fn resampled(run: &RunSeries) -> SmoothedSeries {
     let dt = 0.5 * (run.t_s[1] - run.t_s[0]);
     let samples = 2 * run.len() - 1;
     let t_s: Vec<f64> = (0..samples).map(|k| run.t_s[0] + k as f64 * dt).collect();
@@ -69,7 +89,26 @@ pub fn resampled(run: &RunSeries) -> JointTrajectory {
             q[b].iter().zip(&q[a]).map(|(qb, qa)| (qb - qa) / ((b - a) as f64 * dt)).collect()
         })
         .collect();
-    JointTrajectory { t_s, q, qd }
+    let seam_deviation: Vec<f64> = (0..samples).map(|k| 1e-6 * (1.0 + (k % 7) as f64)).collect();
+    let dof = run.q[0].len();
+    let duration = t_s[samples - 1] - t_s[0];
+    let metrics = SmoothingMetrics {
+        max_seam_deviation: seam_deviation.iter().copied().fold(0.0, f64::max),
+        seam_deviation,
+        max_raw_path_deviation: 2e-6,
+        max_path_aligned_deviation: 3e-6,
+        max_time_aligned_deviation: 4e-6,
+        max_orientation_deviation: 1e-7,
+        raw_duration: duration,
+        smoothed_duration: duration,
+        added_duration: 0.0,
+        limit_usage: LimitUsage { velocity: vec![0.5; dof], acceleration: vec![0.25; dof], jerk: vec![0.125; dof] },
+    };
+    SmoothedSeries {
+        method: SmoothingMethod::TimeScaling,
+        joints: JointTrajectory { path_t_s: t_s.clone(), t_s, q, qd },
+        metrics,
+    }
 }
 
 /// Resolved-rate tracking of the paper's example-1 line (0.5 in/s, orientation fixed at
@@ -87,8 +126,12 @@ pub fn tracking_run(robot: &Robot, controller: &str, maximise: bool, rate_limit:
         q: Vec::new(),
         qd: Vec::new(),
         manipulability: Vec::new(),
+        sigma_min: Vec::new(),
         pos_err: Vec::new(),
+        ori_err: Vec::new(),
+        slack: Vec::new(),
         solve_us: Vec::new(),
+        flags: Vec::new(),
         smoothed: None,
     };
     for k in 0..STEPS {
@@ -120,7 +163,11 @@ pub fn tracking_run(robot: &Robot, controller: &str, maximise: bool, rate_limit:
         run.q.push(q.clone());
         run.qd.push(qd.iter().copied().collect());
         run.manipulability.push(w);
+        run.sigma_min.push(configuration.singular_values().smallest());
         run.pos_err.push((desired(k) - tool.position).norm());
+        run.ori_err.push(orientation_error.norm());
+        run.slack.push((&v - &j * &qd).norm());
+        run.flags.push(Some(StepFlags::default()));
         for (value, rate) in q.iter_mut().zip(qd.iter()) {
             *value += DT * rate;
         }

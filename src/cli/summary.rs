@@ -1,0 +1,92 @@
+//! The few lines printed per controller by `run` and `compare`, from the report's figures
+//! ([`RunSummary`]), so that the console and the reports agree.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use rp_planner::kinematics::JointKind;
+use rp_planner::report::{RunSummary, Violations};
+use rp_planner::Robot;
+
+/// The lines on one run: its figures and, when it was smoothed, what smoothing cost. `files`
+/// are the paths its CSVs were written to.
+pub fn run_text(robot: &Robot, controller: &str, summary: &RunSummary, files: &[PathBuf]) -> String {
+    let unit = robot.length_unit.symbol();
+    let s = summary;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{controller}: {} steps, {:.3} s, written to {}",
+        s.steps,
+        s.duration,
+        files.first().map_or_else(String::new, |p| p.display().to_string())
+    );
+    let _ = writeln!(
+        out,
+        "  manipulability  min {:.4} {unit}^3 at step {}, mean {:.4}, start {:.4}, end {:.4}",
+        s.min_manipulability, s.min_manipulability_step, s.mean_manipulability, s.start_manipulability, s.end_manipulability
+    );
+    let _ = writeln!(
+        out,
+        "  tracking        max position error {:.3e} {unit}, max orientation error {:.3e} rad, max slack {:.3e}",
+        s.max_pos_err, s.max_ori_err, s.max_slack
+    );
+    let _ = writeln!(out, "  position limits {}", violations_text(robot, &s.position_violations, ""));
+    let _ = writeln!(out, "  rate limits     {}", violations_text(robot, &s.rate_violations, "/s"));
+    let _ = writeln!(
+        out,
+        "  step time       median {:.2} us, p99 {:.2} us, max {:.2} us",
+        s.solve_us_median, s.solve_us_p99, s.solve_us_max
+    );
+    let (fallbacks, relaxed) = (s.fallback_steps.len(), s.acceleration_relaxed_steps.len());
+    if fallbacks > 0 || relaxed > 0 {
+        let _ = writeln!(
+            out,
+            "  flagged         {fallbacks} QP fallback steps, {relaxed} steps with an acceleration bound dropped"
+        );
+    }
+    if let Some(m) = &s.smoothing {
+        let _ = writeln!(
+            out,
+            "  smoothed        {} samples every {} s, {:.3} s (+{:.3} s), written to {}",
+            m.samples,
+            m.output_period,
+            m.duration,
+            m.added_duration,
+            files.get(1).map_or_else(String::new, |p| p.display().to_string())
+        );
+        let _ = writeln!(
+            out,
+            "  deviation       from seam {:.3e} {unit}, from raw path {:.3e} {unit}, orientation {:.3e} rad",
+            m.max_seam_deviation, m.max_raw_path_deviation, m.max_orientation_deviation
+        );
+        let _ = writeln!(
+            out,
+            "  limit usage     velocity {:.0} %, acceleration {:.0} %, jerk {:.0} % of the limits (peak over joints)",
+            100.0 * m.peak_velocity_usage.value,
+            100.0 * m.peak_acceleration_usage.value,
+            100.0 * m.peak_jerk_usage.value
+        );
+    }
+    out
+}
+
+/// "none exceeded", or the count, the worst excess and where it happened.
+fn violations_text(robot: &Robot, violations: &Violations, per: &str) -> String {
+    let Some(worst) = violations.worst() else {
+        return "none exceeded".to_string();
+    };
+    let spec = &robot.joints[worst.joint];
+    let (amount, unit) = match spec.kind {
+        JointKind::Revolute => (worst.worst.to_degrees(), "deg"),
+        JointKind::Prismatic => (worst.worst, robot.length_unit.symbol()),
+    };
+    format!(
+        "exceeded at {} steps; worst {amount:.4} {unit}{per} past its {}, joint {} `{}` at step {}",
+        violations.steps,
+        worst.bound.name(),
+        worst.joint + 1,
+        spec.name,
+        worst.worst_step
+    )
+}

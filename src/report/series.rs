@@ -1,0 +1,96 @@
+//! Report input from the planner's output: a [`Trajectory`] and its smoothed run become a
+//! [`RunSeries`], a problem and its controller runs a [`ReportInput`].
+
+use super::{JointTrajectory, ReportInput, RunSeries, SmoothedSeries, StepFlags};
+use crate::controller::{StepOutcome, StepStatus};
+use crate::error::{Error, Result};
+use crate::pipeline::{ControllerRun, SmoothedRun};
+use crate::problem::{Origin, Problem};
+use crate::robot::Robot;
+use crate::trajectory::Trajectory;
+
+impl StepFlags {
+    /// The flags of a controller's step status.
+    pub fn of(status: &StepStatus) -> Self {
+        Self {
+            fallback: match status.outcome {
+                StepOutcome::Fallback(failure) => Some(failure.name()),
+                StepOutcome::Exact | StepOutcome::Solved | StepOutcome::AlmostSolved => None,
+            },
+            acceleration_relaxed: status.acceleration_relaxed,
+            task_exceeds_rate_limit: status.task_exceeds_rate_limit,
+        }
+    }
+}
+
+impl RunSeries {
+    /// The series of `trajectory` of `robot`, with its smoothed version when given.
+    pub fn from_trajectory(trajectory: &Trajectory, smoothed: Option<&SmoothedRun>, robot: &Robot) -> Self {
+        let dof = robot.dof();
+        let records = &trajectory.records;
+        let column = |value: fn(&crate::trajectory::StepRecord) -> f64| records.iter().map(value).collect();
+        Self {
+            controller: trajectory.controller.name().to_string(),
+            t_s: column(|r| r.time),
+            q: records.iter().map(|r| r.q.as_slice()[..dof].to_vec()).collect(),
+            qd: records.iter().map(|r| r.rate.as_slice()[..dof].to_vec()).collect(),
+            manipulability: column(|r| r.manipulability),
+            sigma_min: column(|r| r.sigma_min),
+            pos_err: column(|r| r.position_error),
+            ori_err: column(|r| r.orientation_error),
+            slack: column(|r| r.task_residual),
+            solve_us: column(|r| r.solve_us),
+            flags: records.iter().map(|r| r.status.as_ref().map(StepFlags::of)).collect(),
+            smoothed: smoothed.map(|run| SmoothedSeries::from_run(run, dof)),
+        }
+    }
+
+    /// The series of one controller run of `robot`.
+    pub fn from_run(run: &ControllerRun, robot: &Robot) -> Self {
+        Self::from_trajectory(&run.trajectory, run.smoothed.as_ref(), robot)
+    }
+}
+
+impl SmoothedSeries {
+    /// The series of a smoothed run of a `dof`-joint robot.
+    pub fn from_run(run: &SmoothedRun, dof: usize) -> Self {
+        let samples = &run.trajectory.samples;
+        Self {
+            method: run.trajectory.method,
+            joints: JointTrajectory {
+                t_s: samples.iter().map(|s| s.t).collect(),
+                path_t_s: samples.iter().map(|s| s.path_time).collect(),
+                q: samples.iter().map(|s| s.q.as_slice()[..dof].to_vec()).collect(),
+                qd: samples.iter().map(|s| s.qd.as_slice()[..dof].to_vec()).collect(),
+            },
+            metrics: run.metrics.clone(),
+        }
+    }
+}
+
+impl<'a> ReportInput<'a> {
+    /// The report of `runs` on `problem`, which must have a seam: titled with the problem's
+    /// file name, the seam's waypoints as the drawn seam.
+    pub fn for_problem(problem: &'a Problem, runs: &[ControllerRun]) -> Result<Self> {
+        let seam = problem.seam.as_ref().ok_or_else(|| Error::InvalidField {
+            file: problem.origin.display_name(),
+            field: "seam".into(),
+            reason: "missing: a report compares runs along a [seam]".into(),
+        })?;
+        Ok(Self {
+            title: format!("Controller comparison: {}", problem_name(&problem.origin)),
+            robot: &problem.robot,
+            seam: seam.waypoint_positions().iter().map(|p| [p.x, p.y, p.z]).collect(),
+            runs: runs.iter().map(|run| RunSeries::from_run(run, &problem.robot)).collect(),
+        })
+    }
+}
+
+/// The problem's file name without its directory (so that a report does not depend on where
+/// it was generated from).
+pub fn problem_name(origin: &Origin) -> String {
+    match origin {
+        Origin::File(path) => path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned()),
+        Origin::Builtin(name) => (*name).to_string(),
+    }
+}
