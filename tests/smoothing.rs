@@ -397,10 +397,11 @@ fn csv_rows_round_trip_and_respect_the_limits() {
 
     let mut reader = csv::Reader::from_reader(bytes.as_slice());
     let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
-    assert_eq!(header.len(), 1 + 3 * 7 + 1);
+    assert_eq!(header.len(), 1 + 3 * 7 + 2);
     assert_eq!(header, smoothed_csv_header(7, LengthUnit::Inch));
     assert_eq!((header[0].as_str(), header[1].as_str(), header[8].as_str()), ("t_s", "q1_rad", "qd1_rad_s"));
     assert_eq!((header[15].as_str(), header[22].as_str()), ("qdd1_rad_s2", "seam_deviation_in"));
+    assert_eq!(header[23], "path_t_s");
     let rows: Vec<Vec<f64>> =
         reader.records().map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect()).collect();
     assert_eq!(rows.len(), smoothed.samples.len());
@@ -411,6 +412,7 @@ fn csv_rows_round_trip_and_respect_the_limits() {
             assert_eq!((row[1 + j], row[8 + j], row[15 + j]), (sample.q[j], sample.qd[j], sample.qdd[j]));
         }
         assert_eq!(row[22], *deviation);
+        assert_eq!(row[23], sample.path_time);
         written_positions.push(padded(&row[1..8]));
     }
     assert_within_limits(&written_positions, rows[1][0] - rows[0][0], &joint_limits);

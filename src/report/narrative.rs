@@ -119,13 +119,7 @@ fn angle_sentences(robot: &Robot, run: &RunSeries) -> Vec<String> {
             continue;
         }
         if crossings.is_empty() {
-            let (lo, hi) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-            sentences.push(format!(
-                "{} stays between {}° and {}° without passing a multiple of 180°",
-                angle.label,
-                signed(figure(lo.to_degrees())),
-                signed(figure(hi.to_degrees()))
-            ));
+            sentences.push(range_sentence(&angle.label, &values));
             continue;
         }
         let listed: Vec<String> = crossings
@@ -145,6 +139,30 @@ fn angle_sentences(robot: &Robot, run: &RunSeries) -> Vec<String> {
         sentences.insert(0, format!("{} (within 0.5°) throughout", join_and(&items)));
     }
     sentences
+}
+
+/// The sentence on an angle that passes no multiple of 180° by more than [`HYSTERESIS`]: its
+/// range, and where it comes near a multiple if its range holds one.
+fn range_sentence(label: &str, values: &[f64]) -> String {
+    let (lo, hi) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let range = |verb: &str| {
+        format!("{label} {verb} {}° {} {}°", signed(figure(lo.to_degrees())), if verb == "stays between" { "and" } else { "to" }, signed(figure(hi.to_degrees())))
+    };
+    // A multiple just outside the range, within the hysteresis, is worth naming too.
+    let first_multiple = ((lo - HYSTERESIS) / PI).ceil() as i64;
+    if first_multiple as f64 * PI > hi + HYSTERESIS {
+        return format!("{} without passing a multiple of 180°", range("stays between"));
+    }
+    let near = |v: f64| (v - first_multiple as f64 * PI).abs() <= HYSTERESIS;
+    let place = if near(values[0]) {
+        "it starts"
+    } else if near(values[values.len() - 1]) {
+        "it ends"
+    } else {
+        "it comes"
+    };
+    let turns = if place == "it comes" { " and turns back" } else { "" };
+    format!("{} ({place} within 0.5° of {}{turns})", range("ranges from"), degrees(first_multiple))
 }
 
 /// `a`, `a and b`, `a, b and c`.
