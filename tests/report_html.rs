@@ -4,11 +4,11 @@
 
 mod report_support;
 
-use report_support::{paper_report, paper_robot, resampled, smooth_run};
+use report_support::{DT, paper_report, paper_robot, resampled, smooth_run};
 use rp_planner::kinematics::forward_kinematics;
 use rp_planner::report::{
-    FRAME_ROTATION_QUANTUM, ReportInput, RunSummary, frame_length_quantum, nearest_rank_percentile,
-    render_html, write_html,
+    Bound, FRAME_ROTATION_QUANTUM, ReportInput, RunSeries, RunSummary, StepFlags, frame_length_quantum,
+    nearest_rank_percentile, render_html, render_markdown, write_html,
 };
 use rp_planner::{Origin, Problem, Robot};
 use serde_json::Value;
@@ -340,4 +340,138 @@ fn degenerate_runs_render_without_non_numbers() {
             }
         }
     }
+}
+
+#[test]
+fn a_run_series_is_the_planned_trajectory_and_its_smoothed_run() {
+    let problem = Problem::load(Origin::Builtin("paper_example1.toml")).unwrap();
+    let run = rp_planner::pipeline::run_controller(&problem, rp_planner::ControllerKind::Qp, true).unwrap();
+    let series = RunSeries::from_run(&run, &problem.robot);
+    let records = &run.trajectory.records;
+    assert_eq!(series.controller, "qp");
+    assert_eq!(series.len(), records.len());
+    for (k, record) in records.iter().enumerate() {
+        assert_eq!(series.t_s[k], record.time);
+        assert_eq!(series.q[k], record.q.as_slice()[..7]);
+        assert_eq!(series.qd[k], record.rate.as_slice()[..7]);
+        assert_eq!(
+            [series.manipulability[k], series.sigma_min[k], series.pos_err[k], series.ori_err[k], series.slack[k], series.solve_us[k]],
+            [record.manipulability, record.sigma_min, record.position_error, record.orientation_error, record.task_residual, record.solve_us]
+        );
+        assert_eq!(series.flags[k].is_none(), record.status.is_none(), "step {k}");
+    }
+    let smoothed = series.smoothed.as_ref().unwrap();
+    let samples = &run.smoothed.as_ref().unwrap().trajectory.samples;
+    assert_eq!(smoothed.joints.t_s, samples.iter().map(|s| s.t).collect::<Vec<_>>());
+    assert_eq!(smoothed.joints.path_t_s, samples.iter().map(|s| s.path_time).collect::<Vec<_>>());
+    assert_eq!(smoothed.metrics, run.smoothed.as_ref().unwrap().metrics);
+    // The final record carries no command: its solve time does not count.
+    assert_eq!(series.commanded_solve_us().len(), records.len() - 1);
+    let summary = RunSummary::of(&series, &problem.robot);
+    assert_eq!(summary.steps, 400);
+    let smoothing = summary.smoothing.unwrap();
+    assert_eq!(smoothing.samples, samples.len());
+    assert_eq!(smoothing.max_seam_deviation, smoothed.metrics.seam_deviation.iter().copied().fold(0.0, f64::max));
+}
+
+#[test]
+fn flagged_steps_are_counted_told_charted_and_listed() {
+    let robot = paper_robot();
+    let mut runs = three_runs(&robot, 120);
+    let failed = [10, 11, 12, 13, 40];
+    for &k in &failed {
+        runs[2].flags[k] = Some(StepFlags { fallback: Some("max_iterations"), ..StepFlags::default() });
+    }
+    runs[2].flags[40] = Some(StepFlags { fallback: Some("numerical_error"), acceleration_relaxed: true, ..StepFlags::default() });
+    runs[1].flags[70] = Some(StepFlags { task_exceeds_rate_limit: true, ..StepFlags::default() });
+    let qp = RunSummary::of(&runs[2], &robot);
+    assert_eq!(qp.fallback_steps, failed);
+    assert_eq!(qp.fallback_failures, [("max_iterations", 4), ("numerical_error", 1)]);
+    assert_eq!(qp.acceleration_relaxed_steps, [40]);
+    assert_eq!(RunSummary::of(&runs[1], &robot).task_exceeds_rate_limit_steps, [70]);
+
+    let input = paper_report(&robot, runs.clone());
+    let html = render_html(&input).unwrap();
+    let strip = chart(&html, "chart-flags");
+    // One row per (run, kind) that occurs, one mark per flagged step.
+    assert_eq!(strip.matches(r#"<path class="series""#).count(), 3);
+    assert_eq!(strip.matches('M').count(), failed.len() + 1 + 1);
+    assert!(html.contains("QP fallback: 5 steps (10–13, 40)"), "flagged steps listed as ranges");
+    assert!(!html.contains("No control step of any controller was flagged"));
+    let md = render_markdown(&input).unwrap();
+    assert!(md.contains("| QP fallback | 0 | 0 | **5** |"), "{md}");
+    assert!(md.contains("The QP failed at 5 steps (max_iterations at 4 steps and numerical_error at 1 step), first at step 10"));
+    assert!(md.contains("An acceleration bound had to be dropped at 1 step (first at step 40)."));
+    assert!(md.contains("At 1 step the task velocity alone needed more than a joint's rate limit (first at step 70, t = 2.8 s)."));
+
+    // Without flags there is no strip, and the page says so.
+    let html = render_html(&paper_report(&robot, three_runs(&robot, 120))).unwrap();
+    assert!(!html.contains(r#"id="chart-flags""#));
+    assert!(html.contains("No control step of any controller was flagged"));
+}
+
+#[test]
+fn rate_violations_and_raw_rate_changes_match_direct_computation() {
+    let robot = paper_robot();
+    let mut run = smooth_run(&robot, "projection", 0, 80);
+    let limit = robot.joints[3].limits.velocity;
+    run.qd[20][3] = -1.5 * limit;
+    run.qd[21][3] = 1.2 * limit;
+    run.qd[50][6] = robot.joints[6].limits.velocity * (1.0 + 1e-12); // round-off, not a violation
+    let summary = RunSummary::of(&run, &robot);
+    let rate = &summary.rate_violations;
+    assert_eq!(rate.steps, 2);
+    let worst = rate.worst().unwrap();
+    assert_eq!((worst.joint, worst.worst_step, worst.bound, worst.steps), (3, 20, Bound::Min, 2));
+    assert!((worst.worst - 0.5 * limit).abs() < 1e-15);
+    assert_eq!(rate.joints.len(), 1);
+    let change = |k: usize, j: usize| (run.qd[k][j] - run.qd[k - 1][j]).abs() / DT / robot.joints[j].limits.acceleration;
+    let direct = (1..80).flat_map(|k| (0..7).map(move |j| (k, j))).map(|(k, j)| change(k, j)).fold(0.0, f64::max);
+    // The summary divides by the time between records, here DT up to round-off.
+    assert!((summary.peak_raw_acceleration_usage.value - direct).abs() < 1e-12 * direct);
+    assert_eq!(summary.peak_raw_acceleration_usage.joint, 3);
+    // A step without a command of its own (the final state) is no rate change.
+    run.flags[79] = None;
+    run.qd[79] = vec![10.0; 7];
+    assert!((RunSummary::of(&run, &robot).peak_raw_acceleration_usage.value - direct).abs() < 1e-12 * direct);
+}
+
+#[test]
+fn the_paragraphs_tell_when_the_waist_passes_through_zero() {
+    let robot = paper_robot();
+    let mut run = smooth_run(&robot, "pinv", 0, 101);
+    // The waist from −10° to +10° in 100 steps: on the positive side from step 51 on
+    // (0.2° per step), with the tilt held at 0 (round-off only) and q4+q5+q6 at −180°.
+    for (k, q) in run.q.iter_mut().enumerate() {
+        q[2] = (-10.0 + 0.2 * k as f64 + 0.1).to_radians();
+        q[1] = if k % 2 == 0 { 1e-13 } else { -1e-13 };
+        (q[3], q[4], q[5]) = (-0.5, -3.0, 0.5 - std::f64::consts::PI + 3.0);
+    }
+    let md = render_markdown(&paper_report(&robot, vec![run.clone()])).unwrap();
+    let crossing = run.q.iter().position(|q| q[2] > 0.0).unwrap();
+    assert_eq!(crossing, 50);
+    assert!(md.contains(&format!("q3 waist passes through 0° at t = 2 s (step {crossing})")), "{md}");
+    assert!(md.contains("q2 tilt stays at 0° and q4+q5+q6 at −180° (within 0.5°) throughout"), "{md}");
+    // A single run has nothing to compare with.
+    assert!(!md.contains("## Comparison"));
+}
+
+#[test]
+fn smoothing_rows_appear_only_with_smoothing_and_long_series_are_thinned() {
+    let robot = paper_robot();
+    let mut runs = three_runs(&robot, 100);
+    let md = render_markdown(&paper_report(&robot, runs.clone())).unwrap();
+    assert!(!md.contains("Smoothing"));
+    runs[0].smoothed = Some(resampled(&runs[0]));
+    let md = render_markdown(&paper_report(&robot, runs.clone())).unwrap();
+    assert!(md.contains("| samples | 199 (every 0.02 s) | – | – |"), "{md}");
+
+    // 20 000 smoothed samples on a 320-px joint chart: a few points per pixel column.
+    let mut long = smooth_run(&robot, "qp", 1, 20_000);
+    long.t_s.iter_mut().for_each(|t| *t *= 0.01);
+    let html = render_html(&paper_report(&robot, vec![long])).unwrap();
+    let joint = chart(&html, "chart-joint-3");
+    let path = &joint[joint.find(" d=\"").unwrap()..];
+    let points = path[..path.find("\" ").unwrap()].matches('L').count() + 1;
+    assert!(points < 4 * 320 && points > 2 * 200, "{points} points");
 }
