@@ -86,7 +86,15 @@ impl Charts {
             "Task velocity not achieved (slack)",
             "time (s)",
             "‖v − J·qd‖",
-            run_series(runs, |run| run.slack.clone()),
+            // The final record has no command, so no slack of its own.
+            runs.iter()
+                .enumerate()
+                .map(|(i, run)| {
+                    let commanded = run.flags.iter().rposition(Option::is_some).map_or(run.len(), |last| last + 1);
+                    let (name, color) = (run.controller.as_str(), controller_color(i));
+                    Series { name, color, x: &run.t_s[..commanded], y: run.slack[..commanded].to_vec(), dashed: false }
+                })
+                .collect(),
         );
         let commanded: Vec<Vec<f64>> = runs.iter().map(RunSeries::commanded_solve_us).collect();
         let solve_time = Histogram {

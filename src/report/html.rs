@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 
 use super::charts::{Charts, controller_color};
-use super::format::step_ranges;
+use super::format::{step_ranges, steps};
 use super::narrative::Narrative;
 use super::scene::SceneData;
 use super::svg::escape;
@@ -154,10 +154,10 @@ fn flags_section(input: &ReportInput<'_>, summaries: &[RunSummary], charts: &Cha
             any = true;
             let _ = writeln!(
                 html,
-                "<p>{}<b>{}</b> · {kind}: {} steps ({})</p>",
+                "<p>{}<b>{}</b> · {kind}: {} ({})</p>",
                 swatch(i),
                 escape(&run.controller),
-                flagged.len(),
+                steps(flagged.len()),
                 escape(&step_ranges(flagged, 12))
             );
         }

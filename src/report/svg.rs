@@ -786,7 +786,7 @@ impl EventStrip<'_> {
             }
             let _ = write!(
                 svg,
-                r#"<path class="series" data-series="{}" d="{d}" fill="none" stroke="{}" stroke-width="1.5"/>"#,
+                r#"<path class="series" data-series="{}" d="{d}" fill="none" stroke="{}" stroke-width="2.5"/>"#,
                 escape(row.series),
                 escape(row.color)
             );
