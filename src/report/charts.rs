@@ -158,8 +158,11 @@ fn error_chart(id: &str, title: &str, x_title: &str, y_title: &str, series: Vec<
     .render()
 }
 
+/// Whether a step carries one kind of flag.
+type FlagTest = fn(&StepFlags) -> bool;
+
 /// The kinds of flag a step can carry, with their row labels.
-const FLAG_KINDS: [(&str, fn(&StepFlags) -> bool); 3] = [
+const FLAG_KINDS: [(&str, FlagTest); 3] = [
     ("QP fallback", |f| f.fallback.is_some()),
     ("acceleration bound dropped", |f| f.acceleration_relaxed),
     ("J⁺v exceeds a rate limit", |f| f.task_exceeds_rate_limit),

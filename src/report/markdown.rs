@@ -26,7 +26,7 @@ pub fn render_markdown(input: &ReportInput<'_>) -> Result<String> {
     let _ = writeln!(md, "{}\n", escape(&subtitle(input)));
     let _ = writeln!(
         md,
-        "Joint amounts are in degrees (deg/s for rates); \"step\" is the record index k, at t = k·dt. Limits count as exceeded beyond 1e-9 of their size. Solve times are wall-clock and differ from run to run; every other figure is reproducible.\n"
+        "Angles of revolute joints are in degrees (deg/s for rates); \"step\" is the record index k, at t = k·dt. Limits count as exceeded beyond 1e-9 of their size. Solve times are wall-clock and differ from run to run; every other figure is reproducible.\n"
     );
     md.push_str("## Figures\n\n");
     let _ = write!(md, "| figure |");

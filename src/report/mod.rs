@@ -167,9 +167,9 @@ fn write_document(path: &Path, text: &str) -> Result<()> {
 fn subtitle(input: &ReportInput<'_>) -> String {
     let robot = input.robot;
     let positioner = robot.joints.iter().filter(|j| j.positioner).count();
-    let steps = input.runs.iter().map(|r| r.len()).max().unwrap_or(0);
+    let steps = input.runs.iter().map(|r| r.flags.iter().filter(|f| f.is_some()).count()).max().unwrap_or(0);
     format!(
-        "{} · {} joints ({} positioner, {} arm) · lengths in {} · {} controllers, up to {} steps",
+        "{} · {} joints ({} positioner, {} arm) · lengths in {} · {} controllers, up to {} control steps",
         robot.name,
         robot.dof(),
         positioner,
