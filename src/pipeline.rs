@@ -5,10 +5,11 @@
 use crate::controller::ControllerKind;
 use crate::error::{Error, Result};
 use crate::kinematics::JointVector;
+use crate::output::OutputFile;
 use crate::planner::{in_run, plan};
 use crate::problem::Problem;
-use crate::robot::JointLimits;
-use crate::smoothing::{SmoothedTrajectory, Smoother, SmoothingMetrics, smoothing_metrics};
+use crate::robot::{JointLimits, Robot};
+use crate::smoothing::{SmoothedTrajectory, Smoother, SmoothingMetrics, smoothing_metrics, write_smoothed_csv};
 use crate::trajectory::Trajectory;
 
 /// A smoothed trajectory and what smoothing cost.
@@ -50,6 +51,18 @@ pub struct PlannedRun {
     pub smoothing: SmoothingOutcome,
 }
 
+impl PlannedRun {
+    /// The run as far as it got, and the smoothing failure if there was one.
+    pub fn into_run(self) -> (ControllerRun, Option<Error>) {
+        let (smoothed, failure) = match self.smoothing {
+            SmoothingOutcome::Skipped => (None, None),
+            SmoothingOutcome::Smoothed(smoothed) => (Some(smoothed), None),
+            SmoothingOutcome::Failed(error) => (None, Some(error)),
+        };
+        (ControllerRun { trajectory: self.trajectory, smoothed }, failure)
+    }
+}
+
 /// Plans `problem` with controller `kind` and, when `smooth` is set, smooths the result with
 /// the problem's `[smoothing]` settings; fails only when planning fails.
 pub fn plan_and_smooth(problem: &Problem, kind: ControllerKind, smooth: bool) -> Result<PlannedRun> {
@@ -69,13 +82,10 @@ pub fn plan_and_smooth(problem: &Problem, kind: ControllerKind, smooth: bool) ->
 /// the problem's `[smoothing]` settings; a smoothing failure is an error here (see
 /// [`plan_and_smooth`] to keep the raw trajectory).
 pub fn run_controller(problem: &Problem, kind: ControllerKind, smooth: bool) -> Result<ControllerRun> {
-    let planned = plan_and_smooth(problem, kind, smooth)?;
-    let smoothed = match planned.smoothing {
-        SmoothingOutcome::Skipped => None,
-        SmoothingOutcome::Smoothed(smoothed) => Some(smoothed),
-        SmoothingOutcome::Failed(error) => return Err(error),
-    };
-    Ok(ControllerRun { trajectory: planned.trajectory, smoothed })
+    match plan_and_smooth(problem, kind, smooth)?.into_run() {
+        (_, Some(failure)) => Err(failure),
+        (run, None) => Ok(run),
+    }
 }
 
 /// Smooths a raw trajectory of `problem` and measures the cost against its seam. Errors name
@@ -96,4 +106,22 @@ pub fn smooth_trajectory(problem: &Problem, trajectory: &Trajectory) -> Result<S
         Ok(SmoothedRun { trajectory: smoothed, metrics })
     };
     smooth().map_err(in_run(problem, trajectory.controller))
+}
+
+impl ControllerRun {
+    /// The run's CSVs, rendered for `robot`: `<controller>.csv` (one row per step, see
+    /// [`Trajectory::write_csv`]) and, when smoothed, `<controller>_smoothed.csv` (see
+    /// [`write_smoothed_csv`]). Fails, writing nothing, on a non-finite value.
+    pub fn csv_files(&self, robot: &Robot) -> Result<Vec<OutputFile>> {
+        let controller = self.trajectory.controller;
+        let mut raw = Vec::new();
+        self.trajectory.write_csv(robot, &mut raw)?;
+        let mut files = vec![OutputFile { name: format!("{controller}.csv"), contents: raw }];
+        if let Some(smoothed) = &self.smoothed {
+            let mut contents = Vec::new();
+            write_smoothed_csv(&mut contents, &smoothed.trajectory, &smoothed.metrics.seam_deviation, robot.length_unit)?;
+            files.push(OutputFile { name: format!("{controller}_smoothed.csv"), contents });
+        }
+        Ok(files)
+    }
 }

@@ -35,7 +35,7 @@ use rand_chacha::ChaCha8Rng;
 use rp_planner::kinematics::{Configuration, DhRow, JointKind, JointVector};
 use rp_planner::pipeline::{PlannedRun, SmoothingOutcome, plan_and_smooth};
 use rp_planner::smoothing::write_smoothed_csv;
-use rp_planner::trajectory::LIMIT_TOLERANCE;
+use rp_planner::report::LIMIT_TOLERANCE;
 use rp_planner::{Chain, ControllerKind, Error, Origin, Problem};
 
 /// Problems per test function; the two functions run in parallel.

@@ -280,10 +280,10 @@ fn an_exactly_singular_jacobian_mid_run_is_flagged_and_every_controller_copes() 
                 }
             }
         }
-        // The run leaves the singularity, and the summary counts the one singular step.
-        let summary = trajectory.summary(robot);
-        assert_eq!(summary.singular_steps, 1, "{kind}");
-        assert_eq!(summary.first_singular.map(|(step, _)| step), Some(at), "{kind}");
+        // The run leaves the singularity: the one singular step is the only one flagged.
+        let flagged: Vec<usize> =
+            trajectory.records.iter().filter(|r| r.status.is_some_and(|s| s.singular)).map(|r| r.step).collect();
+        assert_eq!(flagged, vec![at], "{kind}");
     }
 }
 
