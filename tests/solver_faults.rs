@@ -152,8 +152,15 @@ fn a_ruckig_error_in_run_keeps_the_raw_csv_and_the_summary_says_where() {
         .replace("velocity = 14.32394487827058     # deg/s = 0.25 rad/s, the paper's joint-rate limit", limits);
     assert!(text.contains(limits), "example 1's [limits] line moved");
     std::fs::copy(problems_dir().join("rhino_xr3_positioner.toml"), dir.path().join("rhino_xr3_positioner.toml")).expect("copy");
+    let text = if text.contains("\n[smoothing]\n") {
+        text.replace("\n[smoothing]\n", "\n[smoothing]\nmethod = \"tracking\"\n")
+    } else {
+        format!("{text}\n[smoothing]\nmethod = \"tracking\"\n")
+    };
     let file = dir.path().join("lagging.toml");
-    std::fs::write(&file, format!("{text}\n[smoothing]\nmethod = \"tracking\"\n")).expect("write");
+    std::fs::write(&file, text).expect("write");
+    let problem = Problem::from_file(&file).expect("valid");
+    let (period, raw_period) = (problem.smoothing.output_period, problem.seam.as_ref().expect("seam").dt());
     // A smoothed CSV from an earlier run must not survive as if it were this run's.
     let out = dir.path().join("out");
     std::fs::create_dir(&out).expect("out");
@@ -179,20 +186,20 @@ fn a_ruckig_error_in_run_keeps_the_raw_csv_and_the_summary_says_where() {
     let raw = Table::read(&out.join("pinv.csv"));
     assert_eq!(raw.rows.len(), 401);
     assert!(!out.join("pinv_smoothed.csv").exists());
-    let line = format!("  smoothing       FAILED (t = {:.3} s): smoothing, output sample {sample}:", sample as f64 * 0.004);
+    let line = format!("  smoothing       FAILED (t = {:.3} s): smoothing, output sample {sample}:", sample as f64 * period);
     assert!(summary_of(&stdout, "pinv").iter().any(|l| l.starts_with(&line)), "expected `{line}` in\n{stdout}");
 
     // Where Ruckig must fail, from the raw CSV alone: at output sample i the target is the raw
-    // sample after (i - 1) · 0.004 s, and reaching it from where the smoother is takes at
+    // sample after (i - 1) · period, and reaching it from where the smoother is takes at
     // least (lag − travel) / v and at most (lag + travel) / v + v/a + a/j for the joint with the
     // largest lag, where travel = v · t bounds how far the smoother itself has moved.
     let (v, a, j) = (1e-4_f64.to_radians(), 1e-3_f64.to_radians(), 1e-2_f64.to_radians());
     let columns: Vec<Vec<f64>> = (1..=7).map(|i| raw.numbers(&format!("q{i}_rad"))).collect();
     let lag = |i: usize| {
-        let target = ((i - 1) as f64 * 0.004 / 0.04).floor() as usize + 1;
+        let target = ((i - 1) as f64 * period / raw_period + 1e-9).floor() as usize + 1;
         columns.iter().map(|q| (q[target.min(400)] - q[0]).abs()).fold(0.0, f64::max)
     };
-    let travel = |i: usize| v * i as f64 * 0.004;
+    let travel = |i: usize| v * i as f64 * period;
     let earliest = (1..).find(|&i| (lag(i) + travel(i)) / v + v / a + a / j > 7600.0).expect("some sample");
     let latest = (1..).find(|&i| (lag(i) - travel(i)) / v > 7600.0).expect("some sample");
     assert!(earliest > 1, "the failure is mid-trajectory");
