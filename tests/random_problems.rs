@@ -93,7 +93,7 @@ impl JointDraw {
     }
 
     /// Degrees to rad for revolute joints, exactly as the validator converts them.
-    fn to_internal(&self, value: f64) -> f64 {
+    fn to_internal(self, value: f64) -> f64 {
         match self.kind {
             JointKind::Revolute => value.to_radians(),
             JointKind::Prismatic => value,
