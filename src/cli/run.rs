@@ -1,14 +1,17 @@
 //! `rp-planner run`: follow the problem's seam with one controller (or all), smooth the result
 //! and write the per-step and the smoothed CSV.
 
-use std::path::PathBuf;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 
-use rp_planner::controller::ControllerKind;
-use rp_planner::output::write_files;
-use rp_planner::pipeline::{ControllerRun, run_controller};
+use rp_planner::controller::{ControllerKind, StepOutcome};
+use rp_planner::output::{check_output_dir, write_files};
+use rp_planner::pipeline::{PlannedRun, plan_and_smooth};
+use rp_planner::planner::SINGULAR_TOLERANCE;
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 use rp_planner::report::{RunSeries, RunSummary};
-use rp_planner::Problem;
+use rp_planner::smoothing::SmoothingStep;
+use rp_planner::{Error, Problem, Trajectory};
 
 use super::summary::run_text;
 
@@ -52,24 +55,116 @@ pub struct RunArgs {
     no_smooth: bool,
 }
 
-/// Runs `run`: every trajectory is computed and smoothed before any file is written, and each
-/// file is written atomically, so a failed run leaves no CSV behind.
+/// Runs `run`: every trajectory is computed and smoothed, and every CSV rendered, before any
+/// file is written, and each file is written atomically, so a run that fails to plan leaves no
+/// CSV behind. A smoothing failure does not discard the raw trajectory: its CSV is written, the
+/// summary says where smoothing failed, no (and no stale) `<controller>_smoothed.csv` is left,
+/// and the command then fails with that error.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    check_output_dir(&args.out)?;
     let problem = match &args.problem {
         Some(path) => Problem::from_file(path)?,
         None => Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM))?,
     };
-    let runs = args
+    let planned = args
         .controller
         .kinds()
         .into_iter()
-        .map(|kind| run_controller(&problem, kind, !args.no_smooth))
-        .collect::<Result<Vec<ControllerRun>, _>>()?;
+        .map(|kind| plan_and_smooth(&problem, kind, !args.no_smooth))
+        .collect::<Result<Vec<PlannedRun>, _>>()?;
+    let (runs, failures): (Vec<_>, Vec<_>) = planned.into_iter().map(PlannedRun::into_run).unzip();
     let files = runs.iter().map(|run| run.csv_files(&problem.robot)).collect::<Result<Vec<_>, _>>()?;
-    for (run, files) in runs.iter().zip(&files) {
+    for ((run, files), failure) in runs.iter().zip(&files).zip(&failures) {
         let paths = write_files(&args.out, files)?;
         let summary = RunSummary::of(&RunSeries::from_run(run, &problem.robot), &problem.robot);
         print!("{}", run_text(&problem.robot, run.trajectory.controller.name(), &summary, &paths));
+        print!("{}", step_text(&run.trajectory));
+        if let Some(error) = failure {
+            let smoothed = args.out.join(format!("{}_smoothed.csv", run.trajectory.controller));
+            remove_stale(&smoothed)?;
+            print!("{}", smoothing_failure_text(&problem, error, &smoothed));
+        }
     }
-    Ok(())
+    match failures.into_iter().flatten().next() {
+        Some(error) => Err(error.into()),
+        None => Ok(()),
+    }
+}
+
+/// Removes `path` if it exists: a smoothed CSV from an earlier run must not pass for this one's.
+fn remove_stale(path: &Path) -> Result<(), Error> {
+    match std::fs::remove_file(path) {
+        Err(source) if source.kind() != std::io::ErrorKind::NotFound => {
+            Err(Error::Io { path: path.to_path_buf(), action: "cannot remove stale file", source })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The line saying that smoothing failed, where, and what was (not) written.
+fn smoothing_failure_text(problem: &Problem, error: &Error, path: &Path) -> String {
+    let inner = match error {
+        Error::Run { error, .. } => error.as_ref(),
+        other => other,
+    };
+    let at = match inner {
+        Error::Smoothing { step: SmoothingStep::Output(i), .. } => {
+            format!(" (t = {:.3} s)", *i as f64 * problem.smoothing.output_period)
+        }
+        _ => String::new(),
+    };
+    format!(
+        "  smoothing       FAILED{at}: {inner}; {} not written, the raw trajectory above is complete\n",
+        path.display()
+    )
+}
+
+/// `1 step`, `2 steps`.
+fn step_count(count: usize) -> String {
+    if count == 1 { "1 step".to_string() } else { format!("{count} steps") }
+}
+
+/// The lines on how the steps went: how many had each outcome, the first QP fallback and why,
+/// and the steps whose Jacobian was singular.
+fn step_text(trajectory: &Trajectory) -> String {
+    let mut counts = [("exact", 0), ("solved", 0), ("almost_solved", 0), ("fallback", 0)];
+    let (mut fallbacks, mut first_fallback) = (0, None);
+    let (mut singular, mut first_singular) = (0, None);
+    for record in &trajectory.records {
+        let Some(status) = record.status else { continue };
+        let index = match status.outcome {
+            StepOutcome::Exact => 0,
+            StepOutcome::Solved => 1,
+            StepOutcome::AlmostSolved => 2,
+            StepOutcome::Fallback(failure) => {
+                fallbacks += 1;
+                first_fallback.get_or_insert((record.step, failure.name()));
+                3
+            }
+        };
+        counts[index].1 += 1;
+        if status.singular {
+            singular += 1;
+            first_singular.get_or_insert((record.step, record.sigma_min));
+        }
+    }
+    let outcomes: Vec<String> =
+        counts.iter().filter(|(_, n)| *n > 0).map(|(name, n)| format!("{n} {name}")).collect();
+    let mut out = String::new();
+    let _ = writeln!(out, "  status          {}", if outcomes.is_empty() { "no steps".to_string() } else { outcomes.join(", ") });
+    if let Some((step, failure)) = first_fallback {
+        let _ = writeln!(
+            out,
+            "  QP fallback     {}, first at step {step} ({failure}): the pseudo-inverse step scaled into the rate and position bounds was used",
+            step_count(fallbacks)
+        );
+    }
+    if let Some((step, sigma_min)) = first_singular {
+        let _ = writeln!(
+            out,
+            "  singular        {} with a singular Jacobian (sigma_min <= {SINGULAR_TOLERANCE:e} sigma_max), first at step {step} (sigma_min {sigma_min:.3e}): the lost direction was dropped (pinv, projection) or damped (qp)",
+            step_count(singular)
+        );
+    }
+    out
 }
