@@ -73,6 +73,7 @@ pub mod error;
 pub mod ik;
 pub mod kinematics;
 pub mod limits;
+pub mod map;
 pub mod output;
 pub mod pipeline;
 pub mod planner;

@@ -22,6 +22,8 @@ enum Command {
     Ik(cli::ik::IkArgs),
     /// Follow the problem's seam with a controller and write the per-step CSV.
     Run(cli::run::RunArgs),
+    /// Manipulability map of a work-space section (or of tool angle against tilt): CSV and contour plot.
+    Map(cli::map::MapArgs),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +32,7 @@ fn main() -> ExitCode {
         Command::Kin(args) => cli::kin::run(&args),
         Command::Ik(args) => cli::ik::run(&args),
         Command::Run(args) => cli::run::run(&args),
+        Command::Map(args) => cli::map::run(&args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,6 +2,7 @@
 
 pub mod ik;
 pub mod kin;
+pub mod map;
 pub mod run;
 
 use std::path::Path;

@@ -34,10 +34,26 @@ pub enum SolutionChoice {
 /// [`Error::NoSolutionWithinLimits`] when no solution fits the limits.
 pub fn choose_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &SolutionChoice) -> Result<JointVector> {
     let solver = ClosedForm::new(&robot.chain)?.with_metrics(Metrics::Manipulability);
-    let solutions = solver.solve(pose, tilt).map_err(|error| match error {
+    choose_solution_with(&solver, &mut IkSolutions::new(), robot, pose, tilt, choice)
+}
+
+/// As [`choose_solution`], with a solver built once for `robot.chain` and a solutions buffer
+/// reused across calls, for bulk use: a regular pose then allocates nothing. Afterwards
+/// `solutions` holds every solution of the pose ([`IkSolutions::is_degenerate`] says whether
+/// they form a family).
+pub fn choose_solution_with(
+    solver: &ClosedForm,
+    solutions: &mut IkSolutions,
+    robot: &Robot,
+    pose: &Pose,
+    tilt: f64,
+    choice: &SolutionChoice,
+) -> Result<JointVector> {
+    solver.solve_into(pose, tilt, solutions).map_err(|error| match error {
         Error::Unreachable(miss) => Error::Unreachable(miss.with_unit(robot.length_unit)),
         other => other,
     })?;
+    let solutions = &*solutions;
     let judge = Judge { robot, choice };
     let mut closest_miss: Option<LimitMiss> = None;
     let mut best: Option<(f64, JointVector, &IkSolution)> = None;
@@ -56,12 +72,12 @@ pub fn choose_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &SolutionC
         }
     }
     let Some((score, q, solution)) = best else {
-        return Err(no_solution(robot, &solutions, closest_miss));
+        return Err(no_solution(robot, solutions, closest_miss));
     };
     if solutions.free_joint() != Some(0) {
         return Ok(q);
     }
-    let refined = judge.refine_table_angle(&solver, pose, tilt, solution);
+    let refined = judge.refine_table_angle(solver, pose, tilt, solution);
     Ok(match refined {
         Some((refined_score, refined_q)) if refined_score < score => refined_q,
         _ => q,

@@ -8,6 +8,7 @@
 mod builtin;
 mod controller_spec;
 mod limits_spec;
+mod map_spec;
 mod parse;
 mod robot_spec;
 mod seam_spec;
@@ -21,6 +22,7 @@ use serde::Deserialize;
 pub use builtin::{BUILTIN_FILES, DEFAULT_PROBLEM, DEFAULT_RUN_PROBLEM, builtin_file};
 pub use robot_spec::{JointSpec, LimitSpec, RobotSpec};
 pub use limits_spec::LimitsSpec;
+pub use map_spec::{MapFileSpec, MapProblem};
 pub use seam_spec::SeamSpec;
 pub use start_spec::{StartRule, StartSpec};
 
@@ -147,27 +149,7 @@ impl Problem {
         let file = origin.display_name();
         let check = Checker { file: &file };
         let spec: ProblemSpec = parse_toml(text, &file)?;
-        let mut robot = match (&spec.robot, &spec.robot_file) {
-            (Some(robot), None) => robot.validate(check, "robot")?,
-            (None, Some(relative)) => {
-                let robot_origin = origin.sibling(relative, check, "robot_file")?;
-                let robot_name = robot_origin.display_name();
-                let robot_text = robot_origin.read().map_err(|e| match e {
-                    Error::Io { source, .. } => {
-                        check.error("robot_file", format!("cannot read {robot_name}: {source}"))
-                    }
-                    other => other,
-                })?;
-                let robot_spec: RobotFileSpec = parse_toml(&robot_text, &robot_name)?;
-                robot_spec.robot.validate(Checker { file: &robot_name }, "robot")?
-            }
-            (Some(_), Some(_)) => {
-                return Err(check.error("robot_file", "give either [robot] or robot_file, not both"));
-            }
-            (None, None) => {
-                return Err(check.error("robot", "missing: give a [robot] section or robot_file"));
-            }
-        };
+        let mut robot = load_robot(spec.robot.as_ref(), spec.robot_file.as_deref(), &origin, check)?;
         if let Some(limits) = &spec.limits {
             limits.apply(check, &mut robot)?;
         }
@@ -176,5 +158,32 @@ impl Problem {
         spec.controller.validate(check)?;
         spec.smoothing.validate(check)?;
         Ok(Self { origin, robot, start, seam, controller: spec.controller, smoothing: spec.smoothing })
+    }
+}
+
+/// The robot of a file at `origin`: inline (`robot`) or read from `robot_file` (relative to
+/// the file); exactly one must be given.
+pub(crate) fn load_robot(
+    robot: Option<&RobotSpec>,
+    robot_file: Option<&str>,
+    origin: &Origin,
+    check: Checker<'_>,
+) -> Result<Robot> {
+    match (robot, robot_file) {
+        (Some(robot), None) => robot.validate(check, "robot"),
+        (None, Some(relative)) => {
+            let robot_origin = origin.sibling(relative, check, "robot_file")?;
+            let robot_name = robot_origin.display_name();
+            let robot_text = robot_origin.read().map_err(|e| match e {
+                Error::Io { source, .. } => {
+                    check.error("robot_file", format!("cannot read {robot_name}: {source}"))
+                }
+                other => other,
+            })?;
+            let robot_spec: RobotFileSpec = parse_toml(&robot_text, &robot_name)?;
+            robot_spec.robot.validate(Checker { file: &robot_name }, "robot")
+        }
+        (Some(_), Some(_)) => Err(check.error("robot_file", "give either [robot] or robot_file, not both")),
+        (None, None) => Err(check.error("robot", "missing: give a [robot] section or robot_file")),
     }
 }

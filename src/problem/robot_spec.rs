@@ -9,9 +9,9 @@ use crate::robot::{Joint, JointLimits, Robot};
 use crate::units::LengthUnit;
 
 /// Largest |length| accepted anywhere (length unit).
-const MAX_LENGTH: f64 = 1e6;
+pub(super) const MAX_LENGTH: f64 = 1e6;
 /// Largest |angle| accepted anywhere (deg): ten turns.
-const MAX_ANGLE_DEG: f64 = 3600.0;
+pub(super) const MAX_ANGLE_DEG: f64 = 3600.0;
 /// Largest rate, acceleration or jerk limit accepted (deg or length unit, per s^k).
 const MAX_DERIVATIVE: f64 = 1e9;
 

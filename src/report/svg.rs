@@ -11,13 +11,13 @@
 use std::fmt::Write as _;
 
 /// Width of an average character relative to the font size (sans-serif), for layout.
-const CHAR_WIDTH: f64 = 0.6;
+pub(crate) const CHAR_WIDTH: f64 = 0.6;
 /// Tick-label font size (viewBox px).
-const LABEL_FONT: f64 = 11.0;
+pub(crate) const LABEL_FONT: f64 = 11.0;
 /// Title font size (viewBox px).
-const TITLE_FONT: f64 = 13.0;
+pub(crate) const TITLE_FONT: f64 = 13.0;
 /// Height of one header row (title or legend).
-const HEADER_ROW: f64 = 18.0;
+pub(crate) const HEADER_ROW: f64 = 18.0;
 /// Pixels per tick the axes aim for.
 const X_TICK_SPACING: f64 = 80.0;
 const Y_TICK_SPACING: f64 = 30.0;
@@ -151,7 +151,7 @@ pub fn escape(text: &str) -> String {
 
 /// An axis: data range, scale and the ticks to label, mapped onto a pixel interval.
 #[derive(Debug, Clone)]
-struct Axis {
+pub(crate) struct Axis {
     kind: ScaleKind,
     lo: f64,
     hi: f64,
@@ -166,7 +166,7 @@ struct Axis {
 impl Axis {
     /// An axis over data in `[lo, hi]` with about `target` labelled ticks. A `tight` axis
     /// ends at the data (nearly, for a log scale); otherwise it ends at ticks.
-    fn new(kind: ScaleKind, lo: f64, hi: f64, target: usize, tight: bool) -> Self {
+    pub(crate) fn new(kind: ScaleKind, lo: f64, hi: f64, target: usize, tight: bool) -> Self {
         match kind {
             ScaleKind::Linear => Self::linear(lo, hi, target, tight),
             ScaleKind::Log => Self::log(lo, hi, tight),
@@ -227,14 +227,14 @@ impl Axis {
         Self { kind: ScaleKind::Log, lo, hi, ticks, exponent: 0, pixel_lo: 0.0, pixel_hi: 1.0 }
     }
 
-    fn placed(mut self, pixel_lo: f64, pixel_hi: f64) -> Self {
+    pub(crate) fn placed(mut self, pixel_lo: f64, pixel_hi: f64) -> Self {
         self.pixel_lo = pixel_lo;
         self.pixel_hi = pixel_hi;
         self
     }
 
     /// Pixel position of `value`, clamped to the axis for values a log scale cannot show.
-    fn map(&self, value: f64) -> f64 {
+    pub(crate) fn map(&self, value: f64) -> f64 {
         let fraction = match self.kind {
             ScaleKind::Linear => (value - self.lo) / (self.hi - self.lo),
             ScaleKind::Log => (value.max(self.lo).log10() - self.lo.log10()) / (self.hi.log10() - self.lo.log10()),
@@ -268,7 +268,7 @@ fn widen_if_flat(lo: f64, hi: f64) -> (f64, f64) {
 
 /// The tick step of 1, 2 or 5 × 10^k that divides `span` into the number of intervals
 /// nearest to `target`.
-fn nice_step(span: f64, target: usize) -> f64 {
+pub(crate) fn nice_step(span: f64, target: usize) -> f64 {
     let rough = span / target.max(1) as f64;
     let power = 10f64.powf(rough.log10().floor());
     let miss = |step: f64| (span / step - target as f64).abs();
@@ -276,11 +276,11 @@ fn nice_step(span: f64, target: usize) -> f64 {
 }
 
 /// Decimal places that show every multiple of `step` exactly.
-fn step_decimals(step: f64) -> usize {
+pub(crate) fn step_decimals(step: f64) -> usize {
     (0..12).find(|&d| ((step * 10f64.powi(d as i32)).round() - step * 10f64.powi(d as i32)).abs() < 1e-6).unwrap_or(12)
 }
 
-fn format_fixed(value: f64, decimals: usize) -> String {
+pub(crate) fn format_fixed(value: f64, decimals: usize) -> String {
     let text = format!("{value:.decimals$}");
     // "-0" and "-0.00" read as a different number than the tick means.
     if text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') { text.trim_start_matches('-').to_string() } else { text }
@@ -302,22 +302,22 @@ fn power_of_ten_label(k: i32) -> String {
     format!("10{superscript}")
 }
 
-fn text_width(text: &str, font: f64) -> f64 {
+pub(crate) fn text_width(text: &str, font: f64) -> f64 {
     text.chars().count() as f64 * font * CHAR_WIDTH
 }
 
 /// The plot rectangle inside a chart and the header rows above it.
 #[derive(Debug, Clone, Copy)]
-struct Frame {
-    left: f64,
-    top: f64,
-    right: f64,
-    bottom: f64,
+pub(crate) struct Frame {
+    pub(crate) left: f64,
+    pub(crate) top: f64,
+    pub(crate) right: f64,
+    pub(crate) bottom: f64,
 }
 
 /// Legend entries `(name, colour, dashed)` laid out after the title; returns the SVG and the
 /// number of header rows used.
-fn header(title: &str, legend: &[(String, String, bool)], width: f64) -> (String, usize) {
+pub(crate) fn header(title: &str, legend: &[(String, String, bool)], width: f64) -> (String, usize) {
     let mut svg = format!(
         r#"<text class="title" x="10" y="{:.1}" font-size="{TITLE_FONT}" font-weight="600">{}</text>"#,
         HEADER_ROW - 4.0,
@@ -358,7 +358,7 @@ fn header(title: &str, legend: &[(String, String, bool)], width: f64) -> (String
 }
 
 /// Gridlines, ticks, labels and axis titles of a plot.
-fn axes(svg: &mut String, frame: Frame, x: &Axis, y: &Axis, x_title: &str, y_title: &str, size: (f64, f64)) {
+pub(crate) fn axes(svg: &mut String, frame: Frame, x: &Axis, y: &Axis, x_title: &str, y_title: &str, size: (f64, f64)) {
     svg.push_str(r#"<g class="axes">"#);
     for (value, label) in &y.ticks {
         let py = y.map(*value);
