@@ -115,7 +115,7 @@ fn write_outputs(problem: &MapProblem, map: &ManipulabilityMap, out: &Path) -> a
         map.reachable_count(),
         degenerate,
         map.max_manipulability(),
-        map.singular_threshold(),
+        map.singular_threshold,
         csv.display(),
         svg.display()
     );

@@ -81,6 +81,9 @@ pub struct ManipulabilityMap {
     pub definition: MapDefinition,
     /// The outcomes, row by row: point `[i, j]` is at `j * horizontal.points + i`.
     pub points: Vec<PointOutcome>,
+    /// Manipulability (length³) below which a point counts as singular: the map file's, or
+    /// [`super::DEFAULT_SINGULAR_FRACTION`] of the robot's length scale cubed.
+    pub singular_threshold: f64,
 }
 
 impl ManipulabilityMap {
@@ -92,14 +95,6 @@ impl ManipulabilityMap {
     /// The largest manipulability on the map (length³), 0 when no point is reachable.
     pub fn max_manipulability(&self) -> f64 {
         self.points.iter().filter_map(PointOutcome::manipulability).fold(0.0, f64::max)
-    }
-
-    /// The manipulability (length³) below which a point counts as singular: the map file's, or
-    /// [`super::DEFAULT_SINGULAR_FRACTION`] of the largest on the map.
-    pub fn singular_threshold(&self) -> f64 {
-        self.definition
-            .singular_threshold
-            .unwrap_or_else(|| super::DEFAULT_SINGULAR_FRACTION * self.max_manipulability())
     }
 
     /// How many points are reachable.
@@ -118,7 +113,10 @@ pub fn compute_map(robot: &Robot, definition: &MapDefinition, progress: &(dyn Fn
         BranchRule::MaxManipulability => evaluator.all_independent(progress)?,
         BranchRule::Continuous { reference, q } => evaluator.walk(*reference, q, progress)?,
     };
-    Ok(ManipulabilityMap { definition: definition.clone(), points })
+    let singular_threshold = definition
+        .singular_threshold
+        .unwrap_or_else(|| super::DEFAULT_SINGULAR_FRACTION * robot.length_scale().powi(3));
+    Ok(ManipulabilityMap { definition: definition.clone(), points, singular_threshold })
 }
 
 /// Solves single grid points.

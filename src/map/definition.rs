@@ -171,16 +171,19 @@ pub struct MapDefinition {
     /// this table angle (rad) instead of searching the whole family; the branch rule then
     /// chooses among them. `None`: the whole family.
     pub family_table_angle: Option<f64>,
-    /// Manipulability (length³) below which a point counts as singular; when `None`, 2 % of the
-    /// largest manipulability on the map.
+    /// Manipulability (length³) below which a point counts as singular; when `None`,
+    /// [`DEFAULT_SINGULAR_FRACTION`] of the cube of the robot's length scale.
     pub singular_threshold: Option<f64>,
     /// Iso-lines to draw (length³, increasing); when `None`, round values chosen from the data.
     pub levels: Option<Vec<f64>>,
 }
 
-/// Share of the map's largest manipulability below which a point counts as singular when the
-/// map file gives no threshold.
-pub const DEFAULT_SINGULAR_FRACTION: f64 = 0.02;
+/// When the map file gives no threshold, a point counts as singular when its manipulability is
+/// below this fraction of `L³`, `L` the robot's length scale ([`crate::Robot::length_scale`]):
+/// 8.8 in³ for the paper's system, whose maps reach 1000–2000 in³. A fixed share of the
+/// robot's scale, not of the map's own maximum, so that maps of one robot compare, and a map
+/// that is singular everywhere shows as singular everywhere.
+pub const DEFAULT_SINGULAR_FRACTION: f64 = 1e-4;
 
 impl MapDefinition {
     /// Number of grid points.

@@ -42,6 +42,7 @@ const RAMP: [[f64; 3]; 5] = [
     [246.0, 232.0, 120.0],
 ];
 const SINGULAR_FILL: &str = "#d62728";
+const SINGULAR_OPACITY: f64 = 0.8;
 const SINGULAR_LINE: &str = "#a50f15";
 
 /// The colour of fraction `t ∈ [0, 1]` of the scale, as `#rrggbb`.
@@ -60,8 +61,10 @@ fn levels(map: &ManipulabilityMap) -> (Vec<f64>, f64) {
         let top = levels.last().copied().unwrap_or(1.0).max(max);
         return (levels.clone(), top);
     }
-    if max <= 0.0 {
-        return (Vec::new(), 1.0);
+    // A map singular everywhere has no levels to draw; rounding noise would make some.
+    if max <= map.singular_threshold {
+        let step = nice_step(2.0 * map.singular_threshold, 2);
+        return (Vec::new(), (2.0 * map.singular_threshold / step).ceil() * step);
     }
     let step = nice_step(max, AUTOMATIC_LEVELS);
     let count = (max / step).ceil() as usize;
@@ -111,7 +114,10 @@ fn fixed_description(map: &ManipulabilityMap, unit: LengthUnit) -> String {
         BranchRule::MaxManipulability => "largest w over all branches",
         BranchRule::Continuous { .. } => "branch continuous with the reference configuration",
     };
-    format!("{fixed}; {branch}")
+    match map.definition.family_table_angle {
+        Some(q1) => format!("{fixed}; {branch}; a degenerate pose's family taken at q1 = {}°", degrees(q1)),
+        None => format!("{fixed}; {branch}"),
+    }
 }
 
 /// The plot rectangle: a section is drawn to scale, an angle map 4:3.
@@ -243,7 +249,7 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
     let values: Vec<Option<f64>> = map.points.iter().map(|p| p.manipulability()).collect();
     let field = Field { columns: h.points, rows: v.points, values: &values };
     let (levels, top) = levels(map);
-    let threshold = map.singular_threshold();
+    let threshold = map.singular_threshold;
     let volume = format!("{unit}³");
 
     let (title_svg, title_rows) = header(&definition.title, &[], WIDTH);
@@ -316,7 +322,7 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
     let singular = field.band(f64::NEG_INFINITY, threshold);
     let _ = write!(
         svg,
-        r#"<g id="singular" data-threshold="{threshold}"><path class="singular-region" d="{}" fill="{SINGULAR_FILL}" fill-opacity="0.55" stroke="none"/>"#,
+        r#"<g id="singular" data-threshold="{threshold}"><path class="singular-region" d="{}" fill="{SINGULAR_FILL}" fill-opacity="{SINGULAR_OPACITY}" stroke="none"/>"#,
         placement.path(&singular)
     );
     for line in field.iso_lines(threshold) {
@@ -422,7 +428,7 @@ fn legend(svg: &mut String, y: f64, threshold: f64, volume: &str, unreachable: u
     let entries = [
         (r##"<rect x="{X}" y="{Y}" width="16" height="11" fill="url(#unreachable-hatch)" stroke="#999"/>"##, format!("unreachable ({unreachable} points)")),
         (
-            r##"<rect x="{X}" y="{Y}" width="16" height="11" fill="#d62728" fill-opacity="0.55"/><line x1="{X}" y1="{M}" x2="{E}" y2="{M}" stroke="#a50f15" stroke-width="2.2"/>"##,
+            r##"<rect x="{X}" y="{Y}" width="16" height="11" fill="{FILL}" fill-opacity="{OPACITY}"/><line x1="{X}" y1="{M}" x2="{E}" y2="{M}" stroke="{LINE}" stroke-width="2.2"/>"##,
             format!("singular: w < {threshold_text} {volume}"),
         ),
         (r##"<line x1="{X}" y1="{M}" x2="{E}" y2="{M}" stroke="#1b1b1b" stroke-width="0.9"/>"##, String::from("iso-lines of w, labelled")),
@@ -434,7 +440,10 @@ fn legend(svg: &mut String, y: f64, threshold: f64, volume: &str, unreachable: u
             .replace("{X}", &format!("{x:.1}"))
             .replace("{E}", &format!("{:.1}", x + 16.0))
             .replace("{Y}", &format!("{:.1}", y - 9.0))
-            .replace("{M}", &format!("{:.1}", y - 3.5));
+            .replace("{M}", &format!("{:.1}", y - 3.5))
+            .replace("{FILL}", SINGULAR_FILL)
+            .replace("{OPACITY}", &SINGULAR_OPACITY.to_string())
+            .replace("{LINE}", SINGULAR_LINE);
         let _ = write!(
             svg,
             r#"<g class="legend-entry">{swatch}<text x="{:.1}" y="{y:.1}" font-size="{LABEL_FONT}">{}</text></g>"#,
