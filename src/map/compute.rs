@@ -61,15 +61,21 @@ pub enum Unreachable {
     OutsideLimits,
     /// Every branch failed the forward-kinematics check (a numerically ill-conditioned pose).
     Inaccurate,
+    /// The pose's solutions form a family in the table angle, and the map asks for its members
+    /// at [`MapDefinition::family_table_angle`], which do not reach the pose: other members
+    /// do.
+    NotAtFamilyTableAngle,
 }
 
 impl Unreachable {
-    /// A short word for CSV files: `out_of_reach`, `outside_limits`, `inaccurate`.
+    /// A short word for CSV files: `out_of_reach`, `outside_limits`, `inaccurate`,
+    /// `not_at_table_angle`.
     pub fn label(&self) -> &'static str {
         match self {
             Self::OutOfReach(_) => "out_of_reach",
             Self::OutsideLimits => "outside_limits",
             Self::Inaccurate => "inaccurate",
+            Self::NotAtFamilyTableAngle => "not_at_table_angle",
         }
     }
 }
@@ -134,6 +140,9 @@ impl Evaluator<'_> {
         let degenerate = solutions.is_degenerate();
         if let (Some(q1), Some(0)) = (self.definition.family_table_angle, solutions.free_joint()) {
             chosen = self.family_member(solutions, &pose, tilt, q1, choice);
+            if let Err(Error::Unreachable(_)) = chosen {
+                return Ok(PointOutcome::Unreachable(Unreachable::NotAtFamilyTableAngle));
+            }
         }
         let q = match chosen {
             Ok(q) => q,

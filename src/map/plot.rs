@@ -371,7 +371,15 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
     );
 
     colour_scale(&mut svg, frame, &edges, top, &levels, &volume);
-    legend(&mut svg, legend_y, threshold, &volume, map.points.len() - map.reachable_count());
+    let unreachable_text = match definition.family_table_angle {
+        Some(q1) => format!(
+            "unreachable at q1 = {}° ({} points)",
+            format_fixed(q1.to_degrees(), 1).trim_end_matches(".0"),
+            map.points.len() - map.reachable_count()
+        ),
+        None => format!("unreachable ({} points)", map.points.len() - map.reachable_count()),
+    };
+    legend(&mut svg, legend_y, threshold, &volume, unreachable_text);
     svg.push_str("</svg>\n");
     svg
 }
@@ -423,10 +431,10 @@ fn colour_scale(svg: &mut String, frame: Frame, edges: &[f64], top: f64, levels:
 }
 
 /// The legend row under the title: unreachable, singular region and curve.
-fn legend(svg: &mut String, y: f64, threshold: f64, volume: &str, unreachable: usize) {
+fn legend(svg: &mut String, y: f64, threshold: f64, volume: &str, unreachable: String) {
     let threshold_text = format_fixed(threshold, if threshold >= 10.0 { 1 } else { 3 });
     let entries = [
-        (r##"<rect x="{X}" y="{Y}" width="16" height="11" fill="url(#unreachable-hatch)" stroke="#999"/>"##, format!("unreachable ({unreachable} points)")),
+        (r##"<rect x="{X}" y="{Y}" width="16" height="11" fill="url(#unreachable-hatch)" stroke="#999"/>"##, unreachable),
         (
             r##"<rect x="{X}" y="{Y}" width="16" height="11" fill="{FILL}" fill-opacity="{OPACITY}"/><line x1="{X}" y1="{M}" x2="{E}" y2="{M}" stroke="{LINE}" stroke-width="2.2"/>"##,
             format!("singular: w < {threshold_text} {volume}"),
