@@ -21,53 +21,33 @@ fn succeeded(output: &Output) {
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
 }
 
-/// A vertical-torch X-Y section at tilt 0 with the family taken at q1 = 0 (the paper's case
-/// 1, singular along Y = 0), over X up to 12 in so that part of it is unreachable.
-fn case1_like(dir: &Path, name: &str, points: (usize, usize)) -> PathBuf {
-    let text = format!(
-        r#"robot_file = "{robot}"
-[map]
-title = "Test: singular along Y = 0"
-family_table_angle = 0.0
-[map.section]
-fixed = "z"
-at = 2.0
-x = {{ min = -8.0, max = 12.0, points = {columns} }}
-y = {{ min = -6.0, max = 6.0, points = {rows} }}
-orientation = [0.0, 0.0, 0.0]
-tilt = 0.0
-"#,
-        robot = robot_file().display(),
-        columns = points.0,
-        rows = points.1
-    );
+/// Writes `dir/name`: a map of the paper's robot whose `[map]` table holds `map` and whose
+/// `[map.section]` holds `section`.
+fn write_map(dir: &Path, name: &str, map: &str, section: &str) -> PathBuf {
+    let text = format!("robot_file = \"{}\"\n[map]\n{map}\n[map.section]\n{section}\n", robot_file().display());
     let path = dir.join(name);
     std::fs::write(&path, text).expect("write map file");
     path
 }
 
+/// A vertical-torch X-Y section at tilt 0 with the family taken at q1 = 0 (the paper's case
+/// 1, singular along Y = 0), over X up to 12 in so that part of it is unreachable.
+fn case1_like(dir: &Path, name: &str, (columns, rows): (usize, usize)) -> PathBuf {
+    let section = format!(
+        "fixed = \"z\"\nat = 2.0\nx = {{ min = -8.0, max = 12.0, points = {columns} }}\n\
+         y = {{ min = -6.0, max = 6.0, points = {rows} }}\norientation = [0.0, 0.0, 0.0]\ntilt = 0.0"
+    );
+    write_map(dir, name, "title = \"Test: singular along Y = 0\"\nfamily_table_angle = 0.0", &section)
+}
+
 /// Case 5's torch and tilt (horizontal along +X, −15°) on an X-Z section over X up to 40 in, the
 /// far part out of reach.
-fn far_section(dir: &Path, name: &str, points: (usize, usize)) -> PathBuf {
-    let text = format!(
-        r#"robot_file = "{robot}"
-[map]
-title = "Test: X-Z section reaching out of reach"
-[map.section]
-fixed = "y"
-at = 1.0
-x = {{ min = -8.0, max = 40.0, points = {columns} }}
-z = {{ min = 0.0, max = 8.0, points = {rows} }}
-orientation = [0.0, 90.0, 0.0]
-tilt = -15.0
-"#,
-        robot = robot_file().display(),
-        columns = points.0,
-        rows = points.1
+fn far_section(dir: &Path, name: &str, (columns, rows): (usize, usize)) -> PathBuf {
+    let section = format!(
+        "fixed = \"y\"\nat = 1.0\nx = {{ min = -8.0, max = 40.0, points = {columns} }}\n\
+         z = {{ min = 0.0, max = 8.0, points = {rows} }}\norientation = [0.0, 90.0, 0.0]\ntilt = -15.0"
     );
-    let path = dir.join(name);
-    std::fs::write(&path, text).expect("write map file");
-    path
+    write_map(dir, name, "title = \"Test: X-Z section reaching out of reach\"", &section)
 }
 
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {

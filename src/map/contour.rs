@@ -119,20 +119,11 @@ impl Field<'_> {
         let inside = |v: f64| v >= lo && v < hi;
         let mut polygons = Vec::new();
         for j in 0..self.rows - 1 {
-            let mut run: Option<usize> = None;
-            for i in 0..self.columns {
-                let corners = (i + 1 < self.columns).then(|| self.corners(i, j)).flatten();
-                let whole = corners.is_some_and(|c| c.iter().all(|&v| inside(v)));
-                match (whole, run) {
-                    (true, None) => run = Some(i),
-                    (false, Some(start)) => {
-                        polygons.push(rectangle(start, i, j));
-                        run = None;
-                    }
-                    _ => {}
-                }
-                let Some(corners) = corners else { continue };
-                if whole || corners.iter().all(|&v| v < lo) || corners.iter().all(|&v| v >= hi) {
+            let whole = |i: usize| self.corners(i, j).is_some_and(|c| c.iter().all(|&v| inside(v)));
+            row_runs(self.columns - 1, j, whole, &mut polygons);
+            for i in 0..self.columns - 1 {
+                let Some(corners) = self.corners(i, j) else { continue };
+                if whole(i) || corners.iter().all(|&v| v < lo) || corners.iter().all(|&v| v >= hi) {
                     continue;
                 }
                 for triangle in self.triangles(i, j, corners) {
@@ -150,20 +141,25 @@ impl Field<'_> {
     pub fn incomplete_cells(&self) -> Vec<Vec<GridPoint>> {
         let mut polygons = Vec::new();
         for j in 0..self.rows - 1 {
-            let mut run: Option<usize> = None;
-            for i in 0..self.columns {
-                let missing = i + 1 < self.columns && !self.cell_is_complete(i, j);
-                match (missing, run) {
-                    (true, None) => run = Some(i),
-                    (false, Some(start)) => {
-                        polygons.push(rectangle(start, i, j));
-                        run = None;
-                    }
-                    _ => {}
-                }
-            }
+            row_runs(self.columns - 1, j, |i| !self.cell_is_complete(i, j), &mut polygons);
         }
         polygons
+    }
+}
+
+/// Adds the runs of consecutive marked cells of row `j` (cells `0..cells`), each as one
+/// rectangle.
+fn row_runs(cells: usize, j: usize, marked: impl Fn(usize) -> bool, out: &mut Vec<Vec<GridPoint>>) {
+    let mut start = None;
+    for i in 0..=cells {
+        match (i < cells && marked(i), start) {
+            (true, None) => start = Some(i),
+            (false, Some(first)) => {
+                out.push(rectangle(first, i, j));
+                start = None;
+            }
+            _ => {}
+        }
     }
 }
 

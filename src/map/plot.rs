@@ -13,7 +13,7 @@ use super::contour::{Field, GridPoint, IsoLine};
 use super::definition::{BranchRule, GridAxis, MapKind, Quantity};
 use crate::report::svg::{
     Axis, Frame, HEADER_ROW, LABEL_FONT, ScaleKind, axes, escape, format_fixed, header, nice_step,
-    step_decimals, text_width,
+    outline, step_decimals, text_width,
 };
 use crate::units::LengthUnit;
 
@@ -361,14 +361,8 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
     svg.push_str("</g>");
     let _ = write!(svg, r#"<g id="iso-labels">{labels}</g>"#);
     svg.push_str("</g>");
-    let _ = write!(
-        svg,
-        r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="#666"/>"##,
-        frame.left,
-        frame.top,
-        frame.right - frame.left,
-        frame.bottom - frame.top
-    );
+    // Drawn again over the bands, which cover the inner half of the axes' outline.
+    outline(&mut svg, frame, "#666");
 
     colour_scale(&mut svg, frame, &edges, top, &levels, &volume);
     let unreachable_text = match definition.family_table_angle {

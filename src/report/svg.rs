@@ -391,14 +391,7 @@ pub(crate) fn axes(svg: &mut String, frame: Frame, x: &Axis, y: &Axis, x_title: 
             let _ = write!(svg, r#"<text x="{x:.1}" y="{:.1}" font-size="{LABEL_FONT}" text-anchor="{anchor}">{}</text>"#, frame.bottom + 17.0, escape(label));
         }
     }
-    let _ = write!(
-        svg,
-        r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="#888"/>"##,
-        frame.left,
-        frame.top,
-        frame.right - frame.left,
-        frame.bottom - frame.top
-    );
+    outline(svg, frame, "#888");
     let _ = write!(
         svg,
         r#"<text class="axis-title" x="{:.1}" y="{:.1}" font-size="{LABEL_FONT}" text-anchor="middle">{}</text>"#,
@@ -413,6 +406,19 @@ pub(crate) fn axes(svg: &mut String, frame: Frame, x: &Axis, y: &Axis, x_title: 
         escape(&y.title(y_title))
     );
     svg.push_str("</g>");
+}
+
+/// The plot rectangle's outline in CSS colour `stroke`.
+pub(crate) fn outline(svg: &mut String, frame: Frame, stroke: &str) {
+    let _ = write!(
+        svg,
+        r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="{}"/>"#,
+        frame.left,
+        frame.top,
+        frame.right - frame.left,
+        frame.bottom - frame.top,
+        escape(stroke)
+    );
 }
 
 /// The plot rectangle for a chart of `size` with `header_rows` header rows, a notes line of
