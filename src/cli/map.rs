@@ -86,11 +86,12 @@ fn compute_with_progress(problem: &MapProblem) -> anyhow::Result<ManipulabilityM
         ProgressBar::hidden()
     };
     bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} points, {per_sec}, {eta} left")
+        ProgressStyle::with_template("{msg} [{bar:30}] {human_pos}/{human_len} points, {eta} left")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
-    bar.set_message(problem.origin.display_name());
+    let name = problem.origin.display_name();
+    bar.set_message(Path::new(&name).file_name().map_or(name.clone(), |n| n.to_string_lossy().into_owned()));
     let map = compute_map(&problem.robot, &problem.map, &|n| bar.inc(n as u64))?;
     bar.finish_and_clear();
     Ok(map)
