@@ -274,7 +274,7 @@ fn the_continuity_rule_takes_at_each_point_the_solution_nearest_to_the_point_bef
         let distance = wrapped_distance(&found.q, &previous, dof);
         assert!(distance <= nearest + 1e-9, "{point:?}: {distance} from the point before, the nearest solution is {nearest}");
         // Revolute angles are unwrapped toward the point before, so the walk has no 2π jumps.
-        assert!(((&found.q - &previous).rows(0, dof).norm() - distance).abs() < 1e-9, "{point:?} jumps by 2π");
+        assert!(((found.q - previous).rows(0, dof).norm() - distance).abs() < 1e-9, "{point:?} jumps by 2π");
     }
 }
 

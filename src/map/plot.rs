@@ -349,7 +349,7 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
         );
         let text = level_label(level, &levels);
         let mut longest_first = lines.clone();
-        longest_first.sort_by(|a, b| b.len().cmp(&a.len()));
+        longest_first.sort_by_key(|line| std::cmp::Reverse(line.len()));
         for ([x, y], angle) in place_labels(&longest_first, &text, frame, &mut placed) {
             let _ = write!(
                 labels,
