@@ -136,14 +136,24 @@ impl Evaluator<'_> {
     /// The outcome at `point` under `choice`; `solutions` is a reused buffer.
     fn evaluate(&self, solutions: &mut IkSolutions, point: [usize; 2], choice: &SolutionChoice) -> Result<PointOutcome> {
         let (pose, tilt) = self.definition.target(point);
-        let mut chosen = choose_solution_with(&self.solver, solutions, self.robot, &pose, tilt, choice);
-        let degenerate = solutions.is_degenerate();
-        if let (Some(q1), Some(0)) = (self.definition.family_table_angle, solutions.free_joint()) {
-            chosen = self.family_member(solutions, &pose, tilt, q1, choice);
-            if let Err(Error::Unreachable(_)) = chosen {
-                return Ok(PointOutcome::Unreachable(Unreachable::NotAtFamilyTableAngle));
+        let (chosen, degenerate) = match self.definition.family_table_angle {
+            None => {
+                let chosen = choose_solution_with(&self.solver, solutions, self.robot, &pose, tilt, choice);
+                (chosen, solutions.is_degenerate())
             }
-        }
+            // Solved once more to learn whether the pose is degenerate before the family is
+            // searched, which takes far longer than a solve.
+            Some(q1) => match self.solver.solve_into(&pose, tilt, solutions) {
+                Ok(()) if solutions.free_joint() == Some(0) => match self.family_member(solutions, &pose, tilt, q1, choice) {
+                    Err(Error::Unreachable(_)) => return Ok(PointOutcome::Unreachable(Unreachable::NotAtFamilyTableAngle)),
+                    chosen => (chosen, true),
+                },
+                _ => {
+                    let chosen = choose_solution_with(&self.solver, solutions, self.robot, &pose, tilt, choice);
+                    (chosen, solutions.is_degenerate())
+                }
+            },
+        };
         let q = match chosen {
             Ok(q) => q,
             Err(Error::Unreachable(miss)) => return Ok(PointOutcome::Unreachable(Unreachable::OutOfReach(miss))),
@@ -174,6 +184,12 @@ impl Evaluator<'_> {
             SolutionChoice::MaxManipulability => *q,
             SolutionChoice::NearestTo(target) => *target,
         };
+        if solutions.is_empty() {
+            return Err(Error::InvalidInput {
+                what: String::from("inverse kinematics"),
+                reason: String::from("no branch passed the forward-kinematics check"),
+            });
+        }
         let solutions = solutions.solutions();
         let mut fitted = solutions.iter().filter_map(|s| fit_to_limits(self.robot, &s.q, &preferred(&s.q)).ok());
         let first = fitted.next().ok_or(Error::NoSolutionWithinLimits { solutions: solutions.len(), closest: String::new() })?;
