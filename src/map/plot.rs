@@ -291,11 +291,34 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
     );
     axes(&mut svg, frame, &placement.x, &placement.y, &axis_title(&h, unit), &axis_title(&v, unit), size);
 
-    svg.push_str(r#"<g clip-path="url(#plot-area)">"#);
-    svg.push_str(r#"<g id="bands">"#);
     let mut edges = vec![0.0];
     edges.extend(levels.iter().copied());
     edges.push(f64::INFINITY);
+    svg.push_str(r#"<g clip-path="url(#plot-area)">"#);
+    draw_bands(&mut svg, &field, &placement, &edges);
+    draw_unreachable_and_singular(&mut svg, &field, &placement, threshold);
+    draw_iso_lines(&mut svg, &field, &placement, &levels, frame);
+    svg.push_str("</g>");
+    // Drawn again over the bands, which cover the inner half of the axes' outline.
+    outline(&mut svg, frame, "#666");
+
+    colour_scale(&mut svg, frame, &edges, top, &levels, &volume);
+    let unreachable_text = match definition.family_table_angle {
+        Some(q1) => format!(
+            "unreachable at q1 = {}° ({} points)",
+            format_fixed(q1.to_degrees(), 1).trim_end_matches(".0"),
+            map.points.len() - map.reachable_count()
+        ),
+        None => format!("unreachable ({} points)", map.points.len() - map.reachable_count()),
+    };
+    legend(&mut svg, legend_y, threshold, &volume, unreachable_text);
+    svg.push_str("</svg>\n");
+    svg
+}
+
+/// The filled bands between consecutive `edges` (length³, increasing, the last infinite).
+fn draw_bands(svg: &mut String, field: &Field<'_>, placement: &Placement, edges: &[f64]) {
+    svg.push_str(r#"<g id="bands">"#);
     let band_count = edges.len() - 1;
     for (k, band) in edges.windows(2).enumerate() {
         let polygons = field.band(band[0], band[1]);
@@ -313,17 +336,20 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
         );
     }
     svg.push_str("</g>");
-    let unreachable = field.incomplete_cells();
+}
+
+/// The hatched unreachable cells, and the singular region (`w` below `threshold`, length³)
+/// with its boundary.
+fn draw_unreachable_and_singular(svg: &mut String, field: &Field<'_>, placement: &Placement, threshold: f64) {
     let _ = write!(
         svg,
         r##"<g id="unreachable"><path class="unreachable" d="{}" fill="url(#unreachable-hatch)" stroke="#c8c8c8" stroke-width="0.4"/></g>"##,
-        placement.path(&unreachable)
+        placement.path(&field.incomplete_cells())
     );
-    let singular = field.band(f64::NEG_INFINITY, threshold);
     let _ = write!(
         svg,
         r#"<g id="singular" data-threshold="{threshold}"><path class="singular-region" d="{}" fill="{SINGULAR_FILL}" fill-opacity="{SINGULAR_OPACITY}" stroke="none"/>"#,
-        placement.path(&singular)
+        placement.path(&field.band(f64::NEG_INFINITY, threshold))
     );
     for line in field.iso_lines(threshold) {
         let _ = write!(
@@ -333,12 +359,16 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
         );
     }
     svg.push_str("</g>");
+}
 
+/// The iso-lines at `levels` (length³) and their labels, which go last so that no line
+/// crosses one.
+fn draw_iso_lines(svg: &mut String, field: &Field<'_>, placement: &Placement, levels: &[f64], frame: Frame) {
     svg.push_str(r#"<g id="iso-lines">"#);
     let mut placed: Vec<PlacedLabel> = Vec::new();
     let mut labels = String::new();
-    for &level in &levels {
-        let lines: Vec<Vec<[f64; 2]>> = field.iso_lines(level).iter().map(|l| placement.line_pixels(l)).collect();
+    for &level in levels {
+        let mut lines: Vec<Vec<[f64; 2]>> = field.iso_lines(level).iter().map(|l| placement.line_pixels(l)).collect();
         if lines.is_empty() {
             continue;
         }
@@ -347,10 +377,9 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
             svg,
             r##"<path class="iso-line" data-level="{level}" d="{d}" fill="none" stroke="#1b1b1b" stroke-opacity="0.75" stroke-width="0.9" stroke-linejoin="round"/>"##
         );
-        let text = level_label(level, &levels);
-        let mut longest_first = lines.clone();
-        longest_first.sort_by_key(|line| std::cmp::Reverse(line.len()));
-        for ([x, y], angle) in place_labels(&longest_first, &text, frame, &mut placed) {
+        let text = level_label(level, levels);
+        lines.sort_by_key(|line| std::cmp::Reverse(line.len()));
+        for ([x, y], angle) in place_labels(&lines, &text, frame, &mut placed) {
             let _ = write!(
                 labels,
                 r##"<text class="iso-label" data-level="{level}" x="{x:.1}" y="{y:.1}" font-size="{ISO_LABEL_FONT}" text-anchor="middle" dominant-baseline="central" transform="rotate({angle:.1} {x:.1} {y:.1})" fill="#111" stroke="#ffffff" stroke-width="3" stroke-opacity="0.85" paint-order="stroke">{}</text>"##,
@@ -360,22 +389,6 @@ pub fn render_map_svg(map: &ManipulabilityMap, unit: LengthUnit) -> String {
     }
     svg.push_str("</g>");
     let _ = write!(svg, r#"<g id="iso-labels">{labels}</g>"#);
-    svg.push_str("</g>");
-    // Drawn again over the bands, which cover the inner half of the axes' outline.
-    outline(&mut svg, frame, "#666");
-
-    colour_scale(&mut svg, frame, &edges, top, &levels, &volume);
-    let unreachable_text = match definition.family_table_angle {
-        Some(q1) => format!(
-            "unreachable at q1 = {}° ({} points)",
-            format_fixed(q1.to_degrees(), 1).trim_end_matches(".0"),
-            map.points.len() - map.reachable_count()
-        ),
-        None => format!("unreachable ({} points)", map.points.len() - map.reachable_count()),
-    };
-    legend(&mut svg, legend_y, threshold, &volume, unreachable_text);
-    svg.push_str("</svg>\n");
-    svg
 }
 
 /// The colour scale right of the plot: one block per band, the levels beside it.
