@@ -1,7 +1,7 @@
 //! Solving every grid point of a map through the closed-form fixed-tilt inverse kinematics.
 //!
 //! Points are independent under [`BranchRule::MaxManipulability`] and are solved in parallel,
-//! one rayon task per grid row. Under [`BranchRule::Continuous`] each point depends on the one
+//! a few dozen per rayon task. Under [`BranchRule::Continuous`] each point depends on the one
 //! before it on the walk, so the reference row is walked first, then every column outward from
 //! it, the columns in parallel. Either way each point's result depends only on the map, never
 //! on the number of threads or the order in which tasks run.
@@ -13,6 +13,11 @@ use crate::error::{Error, Result};
 use crate::ik::{ClosedForm, IkSolutions, Metrics, OutOfReach, SolutionChoice, choose_solution_with, fit_to_limits};
 use crate::kinematics::{Configuration, JointVector, Pose, singular_values};
 use crate::robot::Robot;
+
+/// Points per parallel task under the maximum-manipulability rule: small enough that the
+/// threads finish within a few points of each other, large enough that scheduling costs
+/// nothing measurable.
+const CHUNK_POINTS: usize = 32;
 
 /// What one grid point reports.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -196,19 +201,25 @@ impl Evaluator<'_> {
         Ok(fitted.fold(first, |best, q| if score(&q) < score(&best) { q } else { best }))
     }
 
-    /// Every point under the maximum-manipulability rule, rows in parallel.
+    /// Every point under the maximum-manipulability rule, in parallel chunks of
+    /// [`CHUNK_POINTS`] points.
     fn all_independent(&self, progress: &(dyn Fn(usize) + Sync)) -> Result<Vec<PointOutcome>> {
-        let (columns, rows) = (self.definition.horizontal.points, self.definition.vertical.points);
+        let columns = self.definition.horizontal.points;
+        let total = self.definition.len();
         let choice = SolutionChoice::MaxManipulability;
-        let rows: Vec<Vec<PointOutcome>> = (0..rows)
+        let chunks: Vec<Vec<PointOutcome>> = (0..total.div_ceil(CHUNK_POINTS))
             .into_par_iter()
-            .map_init(IkSolutions::new, |solutions, j| {
-                let row = (0..columns).map(|i| self.evaluate(solutions, [i, j], &choice)).collect::<Result<Vec<_>>>();
-                progress(columns);
-                row
+            .map_init(IkSolutions::new, |solutions, chunk| {
+                let indices = chunk * CHUNK_POINTS..((chunk + 1) * CHUNK_POINTS).min(total);
+                let count = indices.len();
+                let outcomes = indices
+                    .map(|index| self.evaluate(solutions, [index % columns, index / columns], &choice))
+                    .collect::<Result<Vec<_>>>();
+                progress(count);
+                outcomes
             })
             .collect::<Result<_>>()?;
-        Ok(rows.into_iter().flatten().collect())
+        Ok(chunks.into_iter().flatten().collect())
     }
 
     /// Every point under the continuity rule: the reference row outward from the reference
