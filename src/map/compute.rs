@@ -205,21 +205,17 @@ impl Evaluator<'_> {
     /// [`CHUNK_POINTS`] points.
     fn all_independent(&self, progress: &(dyn Fn(usize) + Sync)) -> Result<Vec<PointOutcome>> {
         let columns = self.definition.horizontal.points;
-        let total = self.definition.len();
         let choice = SolutionChoice::MaxManipulability;
-        let chunks: Vec<Vec<PointOutcome>> = (0..total.div_ceil(CHUNK_POINTS))
-            .into_par_iter()
-            .map_init(IkSolutions::new, |solutions, chunk| {
-                let indices = chunk * CHUNK_POINTS..((chunk + 1) * CHUNK_POINTS).min(total);
-                let count = indices.len();
-                let outcomes = indices
-                    .map(|index| self.evaluate(solutions, [index % columns, index / columns], &choice))
-                    .collect::<Result<Vec<_>>>();
-                progress(count);
-                outcomes
-            })
-            .collect::<Result<_>>()?;
-        Ok(chunks.into_iter().flatten().collect())
+        let mut points = vec![PointOutcome::Unreachable(Unreachable::Inaccurate); self.definition.len()];
+        points.par_chunks_mut(CHUNK_POINTS).enumerate().try_for_each_init(IkSolutions::new, |solutions, (chunk, slots)| {
+            for (k, slot) in slots.iter_mut().enumerate() {
+                let index = chunk * CHUNK_POINTS + k;
+                *slot = self.evaluate(solutions, [index % columns, index / columns], &choice)?;
+            }
+            progress(slots.len());
+            Ok::<(), Error>(())
+        })?;
+        Ok(points)
     }
 
     /// Every point under the continuity rule: the reference row outward from the reference
