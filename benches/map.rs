@@ -4,9 +4,20 @@
 //! maximum-manipulability rule and the continuity rule.
 //!
 //! Log (`cargo bench --bench map`, which also rewrites its section of `results/benchmarks.md`;
-//! points/s = 10 201 / median):
+//! points/s = 10 201 / median). Intel Xeon (virtual machine, 2 cores, shared with other
+//! engineers' builds); each figure from a run that started after two 2-s windows at least 97 %
+//! idle and during which other processes used under 0.3 s of CPU in all (from `/proc/stat`):
 //!
-//! (filled in below once measured)
+//! | when (UTC) | code | max_w 1 / 2 threads | ratio | continuous 1 / 2 threads | ratio |
+//! | --- | --- | --- | --- | --- | --- |
+//! | 2026-12-14 01:37 | one task per grid row | 145.9k / 261.0k points/s | 1.79× | 143.9k / 262.2k points/s | 1.82× |
+//! | 2026-12-14 01:43 | chunks of 32 points, collected | 142.0k / 254.6k points/s | 1.79× | 147.0k / 274.5k points/s | 1.87× |
+//! | 2026-12-14 01:47 | chunks of 32 points, written in place | 144.4k / 276.4k points/s | 1.91× | 144.5k / 214.7k points/s | 1.49× |
+//!
+//! The continuity rule's 2-thread figure varies most between clean runs (its columns are
+//! 101 tasks of 100 points after a serial walk of the reference row). Runs while another
+//! process kept one core busy gave 2 threads no gain at all (about 140k points/s either way):
+//! measure on a quiet machine.
 
 mod support;
 
