@@ -1,12 +1,14 @@
 //! Map bench: throughput of `compute_map` in grid points per second, with 1 and 2 worker
-//! threads (rayon pools built explicitly), on case 5's section (`problems/maps/`: torch
-//! horizontal, tilt −15°, every point regular and reachable) at 101 × 101 points, under the
-//! maximum-manipulability rule and the continuity rule.
+//! threads (rayon pools built explicitly), on case 5's section (`problems/maps/`: torch 5°
+//! above horizontal, tilt −10°, every point regular and reachable) at 101 × 101 points, under
+//! the maximum-manipulability rule and the continuity rule.
 //!
 //! Log (`cargo bench --bench map`, which also rewrites its section of `results/benchmarks.md`;
 //! points/s = 10 201 / median). Intel Xeon (virtual machine, 2 cores, shared with other
 //! engineers' builds); each figure from a run that started after two 2-s windows at least 97 %
 //! idle and during which other processes used under 0.3 s of CPU in all (from `/proc/stat`):
+//!
+//! The first three runs measured case 5 as it then was (torch horizontal, tilt −15°).
 //!
 //! | when (UTC) | code | max_w 1 / 2 threads | ratio | continuous 1 / 2 threads | ratio |
 //! | --- | --- | --- | --- | --- | --- |

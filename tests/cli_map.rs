@@ -40,8 +40,8 @@ fn case1_like(dir: &Path, name: &str, (columns, rows): (usize, usize)) -> PathBu
     write_map(dir, name, "title = \"Test: singular along Y = 0\"\nfamily_table_angle = 0.0", &section)
 }
 
-/// Case 5's torch and tilt (horizontal along +X, −15°) on an X-Z section over X up to 40 in, the
-/// far part out of reach.
+/// A horizontal torch along +X and the tilt at −15° on an X-Z section over X up to 40 in, the far
+/// part out of reach.
 fn far_section(dir: &Path, name: &str, (columns, rows): (usize, usize)) -> PathBuf {
     let section = format!(
         "fixed = \"y\"\nat = 1.0\nx = {{ min = -8.0, max = 40.0, points = {columns} }}\n\
