@@ -35,6 +35,8 @@ enum Command {
     Run(cli::run::RunArgs),
     /// Run every controller on a problem and write the CSVs, report.md and report.html.
     Compare(cli::compare::CompareArgs),
+    /// Manipulability map of a work-space section (or of tool angle against tilt): CSV and contour plot.
+    Map(cli::map::MapArgs),
 }
 
 fn main() -> ExitCode {
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Ik(args) => cli::ik::run(&args),
         Command::Run(args) => cli::run::run(&args),
         Command::Compare(args) => cli::compare::run(&args),
+        Command::Map(args) => cli::map::run(&args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,6 +3,7 @@
 pub mod compare;
 pub mod ik;
 pub mod kin;
+pub mod map;
 pub mod run;
 pub mod summary;
 
