@@ -10,6 +10,9 @@
 //!   wide): pinv step 3.54 µs, projection step 4.92 µs (target < 10 µs), qp step 28.6 µs
 //!   (5.8× projection; target < 8×), whole 400-step runs 3.2 / 2.9 / 13.8 ms. Before switching
 //!   Clarabel's iterative refinement off the qp step measured 35–52 µs (9–11× projection).
+//! - 2026-12-14 02:11 UTC, same machine, quiet (nothing else running), QP manipulability gain
+//!   3e-6 (the default since the merge): pinv step 3.40 µs, projection step 4.35 µs, qp step
+//!   25.9 µs (5.9× projection), 400-step runs 2.48 / 2.76 / 9.86 ms.
 
 mod support;
 

@@ -13,6 +13,9 @@
 //!   numerical_random_starts 27.6 µs, numerical_from_a_nearby_start 4.79 µs.
 //!   σ_min costs one singular value decomposition of the Jacobian (about 3 µs) per solution, hence
 //!   `Metrics::Manipulability` for bulk use.
+//! - 2026-12-14 02:12 UTC, same machine, quiet: closed_form_w_and_sigma_min 19.0 µs,
+//!   closed_form_w_only 4.07 µs, degenerate family 139 µs, numerical_random_starts 26.6 µs,
+//!   numerical_from_a_nearby_start 4.63 µs.
 
 mod support;
 

@@ -6,6 +6,10 @@
 //! - 2026-12-13 23:08 UTC, Intel Xeon, 2 cores (quiet): fk_jacobian 231 ns, hessian 195 ns,
 //!   manipulability 165 ns, jacobian_and_manipulability_gradient 827 ns (target: well under
 //!   2 µs, no heap allocation — checked by tests/allocations.rs), singular_values 2.15 µs.
+//! - 2026-12-14 02:13 UTC, same machine, quiet, same kinematics code (the rest of the crate
+//!   has grown): fk_jacobian 217 ns, hessian 189 ns, manipulability 138 ns,
+//!   jacobian_and_manipulability_gradient 993 ns (+20 % against 23:08 with no change to the
+//!   code it runs; still under half the 2 µs target), singular_values 2.26 µs.
 
 mod support;
 

@@ -16,6 +16,7 @@
 //! | 2026-12-14 01:43 | chunks of 32 points, collected | 142.0k / 254.6k points/s | 1.79× | 147.0k / 274.5k points/s | 1.87× |
 //! | 2026-12-14 01:47 | chunks of 32 points, written in place | 144.4k / 276.4k points/s | 1.91× | 144.5k / 214.7k points/s | 1.49× |
 //! | 2026-12-14 01:53 | as 01:47; case 5 now at β = 85°, tilt −10° | 151.8k / 283.8k points/s | 1.87× | 148.4k / 253.6k points/s | 1.71× |
+//! | 2026-12-14 02:14 | as 01:53 (full `cargo bench` run) | 149.2k / 271.3k points/s | 1.82× | 149.2k / 274.7k points/s | 1.84× |
 //!
 //! The continuity rule's 2-thread figure varies most between clean runs (its columns are
 //! 101 tasks of 100 points after a serial walk of the reference row). Runs while another

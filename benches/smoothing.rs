@@ -12,6 +12,8 @@
 //!   braking windows: time scaling 4.64 ms (4206 samples), tracking 10.3 ms (unchanged code, so
 //!   the load explains about 40 %), metrics 32.1 ms (dominated by the exact distance of every
 //!   output sample to all 400 raw tool-path segments).
+//! - 2026-12-14 02:14 UTC, same machine, quiet, same code: time scaling 2.26 ms (4206 samples,
+//!   added 0.82 s), tracking 6.30 ms (added 0.62 s), metrics 19.5 ms.
 
 mod support;
 
