@@ -14,6 +14,9 @@
 //!   output sample to all 400 raw tool-path segments).
 //! - 2026-12-14 02:14 UTC, same machine, quiet, same code: time scaling 2.26 ms (4206 samples,
 //!   added 0.82 s), tracking 6.30 ms (added 0.62 s), metrics 19.5 ms.
+//! - 2026-12-14 02:27 UTC, quiet: time scaling with the speed-cap guard (two offline 1-D
+//!   plans whenever the bounds change) 2.32 ms (+3 %, same 4206 samples), tracking 6.28 ms,
+//!   metrics 19.6 ms.
 
 mod support;
 

@@ -617,3 +617,28 @@ fn admissible_targets_keep_coasting_within_the_velocity_limit() {
         }
     }
 }
+
+/// Ruckig's 1-D position interface, re-planning on the way up to a speed cap, once returned a
+/// plan that decelerated slowly to the end instead of cruising at the cap: example 2 under `qp`
+/// smoothed to 20.56 s at 250 Hz but 17.41–17.44 s at 25–100 Hz. The same raw path must take
+/// about as long at every output period (independent of how finely it is sampled).
+#[test]
+fn duration_does_not_depend_on_the_output_period() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper_example2.toml");
+    let problem = Problem::from_file(&path).expect("valid");
+    let trajectory = rp_planner::plan(&problem, rp_planner::ControllerKind::Qp).expect("plans");
+    let raw: Vec<JointVector> = trajectory.records.iter().map(|record| record.q).collect();
+    let limits: Vec<JointLimits> = problem.robot.joints.iter().map(|joint| joint.limits).collect();
+    let durations: Vec<f64> = [0.04, 0.01, 0.004, 0.002]
+        .iter()
+        .map(|&period| {
+            let smoother = Smoother::new(&limits, settings(SmoothingMethod::TimeScaling, period)).unwrap();
+            let smoothed = smoother.smooth(&raw, RAW_PERIOD).expect("smooths");
+            assert_within_limits(&positions(&smoothed), period, &limits);
+            smoothed.duration()
+        })
+        .collect();
+    let (shortest, longest) = durations.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+    // Sampling can shift the end by a few output periods, not by seconds.
+    assert!(longest - shortest < 0.1, "durations {durations:?} s");
+}

@@ -38,6 +38,10 @@
 //!   the path. The result is checked sample by sample; should a limit still be exceeded the
 //!   whole budget is scaled by 0.7 and the profile recomputed (at most 5 attempts, reported in
 //!   [`SmoothedTrajectory::attempts`]).
+//!   Ruckig can return a plan far from time-optimal when it re-plans on its way up to a cap
+//!   (the state then lies exactly on a ramp whose peak is the cap); whenever the bounds
+//!   change, both the cap and the cap raised by one part in a million are planned offline and
+//!   the faster is passed on (example 2 under `qp` at 250 Hz: 20.56 s before, 17.40 s after).
 //!
 //!   Cost: added duration, mostly the start and stop ramps (about `1/S_a + S_a/S_j` s per
 //!   ramp) and the slow-downs. Deviation: only the spline's departure from the straight

@@ -1,7 +1,7 @@
 //! Time scaling: the joint path of the raw trajectory, traversed at a speed `ṡ(t)` chosen by a
 //! one-dimensional Ruckig profile (see the module documentation of [`super`]).
 
-use ruckig::{InputParameter, OutputParameter, Ruckig};
+use ruckig::{InputParameter, OutputParameter, Ruckig, Trajectory};
 
 use super::path::{IntervalBounds, JointSpline};
 use super::{
@@ -59,6 +59,60 @@ const STILL_PARAMETER_JERK: f64 = 1e5;
 
 /// Relative tolerance of the final limit check (rounding in the spline and in Ruckig).
 const CHECK_TOLERANCE: f64 = 1e-9;
+
+/// Relative raise of a speed cap offered to Ruckig as an alternative (see [`SpeedCapGuard`]).
+const CAP_RAISE: f64 = 1e-6;
+
+/// Works around plans of Ruckig's 1-D position interface that are far from time-optimal.
+///
+/// When Ruckig re-plans while the speed is on its way to a cap, the state it starts from is
+/// exactly on the previous plan's ramp, whose peak speed equals the cap; in that case it can
+/// miss the profile that cruises at the cap and return one that decelerates slowly to the end
+/// instead (measured on example 2 under `qp` at 250 Hz: 7.08 s left instead of 3.93 s, 3.1 s
+/// of added duration). Whenever the requested limits change, the guard plans offline with the
+/// cap as requested and raised by [`CAP_RAISE`] and passes on the faster of the two, so that
+/// `ṡ` may exceed its cap by at most one part in a million (every cap keeps at least 5 % of
+/// each velocity limit and 10 % of each acceleration limit in reserve).
+struct SpeedCapGuard {
+    planner: Ruckig,
+    plan: Trajectory,
+    requested: (f64, f64),
+    offered: f64,
+}
+
+impl SpeedCapGuard {
+    fn new() -> Self {
+        Self {
+            planner: Ruckig::new_direct_and_offline(1),
+            plan: Trajectory::new_direct(1),
+            requested: (f64::NAN, f64::NAN),
+            offered: f64::NAN,
+        }
+    }
+
+    /// The speed cap to pass to Ruckig for a requested `(cap, acceleration bound)` from the
+    /// state in `input` (whose limits are overwritten).
+    fn offer(&mut self, input: &mut InputParameter, cap: f64, acceleration: f64) -> f64 {
+        if (cap, acceleration) != self.requested {
+            self.requested = (cap, acceleration);
+            input.max_acceleration[0] = acceleration;
+            let raised = cap * (1.0 + CAP_RAISE);
+            let exact = self.duration(input, cap);
+            self.offered = if self.duration(input, raised) < exact * (1.0 - CAP_RAISE) { raised } else { cap };
+        }
+        self.offered
+    }
+
+    /// Duration of the offline plan from `input` with speed cap `cap` (s); infinite if Ruckig
+    /// fails (the online update then reports the failure with its sample).
+    fn duration(&mut self, input: &mut InputParameter, cap: f64) -> f64 {
+        input.max_velocity[0] = cap;
+        match ruckig_outcome(self.planner.calculate(input, &mut self.plan)) {
+            Ok(_) => self.plan.get_duration(),
+            Err(_) => f64::INFINITY,
+        }
+    }
+}
 
 /// What the 1-D profile must respect on each raw interval: a speed cap and a bound on the
 /// parameter's acceleration; and one bound on its jerk.
@@ -225,6 +279,7 @@ fn follow_profile(
     // and the profile cannot chatter.
     let mut speed_horizon = 0;
     let mut acceleration_horizon = 0;
+    let mut guard = SpeedCapGuard::new();
     for i in 1.. {
         let (s, ds, dds) =
             (input.current_position[0], input.current_velocity[0], input.current_acceleration[0]);
@@ -257,8 +312,10 @@ fn follow_profile(
         if s + braking_distance(ds, dds, rest, speed.jerk) + margin >= spline.duration() {
             acceleration_horizon = last;
         }
-        input.max_velocity[0] = speed.over(current, speed_horizon).0;
-        input.max_acceleration[0] = speed.over(current, acceleration_horizon).1;
+        let (cap, _) = speed.over(current, speed_horizon);
+        let (_, acceleration) = speed.over(current, acceleration_horizon);
+        input.max_velocity[0] = guard.offer(&mut input, cap, acceleration);
+        input.max_acceleration[0] = acceleration;
 
         let progress =
             ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
