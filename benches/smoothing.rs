@@ -17,6 +17,10 @@
 //! - 2026-12-14 02:27 UTC, quiet: time scaling with the speed-cap guard (two offline 1-D
 //!   plans whenever the bounds change) 2.32 ms (+3 %, same 4206 samples), tracking 6.28 ms,
 //!   metrics 19.6 ms.
+//! - 2026-12-14 02:34 UTC, quiet: metrics with bounding spheres per 16 polyline segments, a
+//!   search started at the previous sample's segment and the raw-path distance computed only
+//!   where it can raise the maximum: 2.77 ms (was 19.6 ms, O(samples × segments); 7.1×).
+//!   Time scaling 2.33 ms, tracking 6.37 ms.
 
 mod support;
 

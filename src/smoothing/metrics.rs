@@ -102,6 +102,81 @@ pub fn point_polyline_distance(point: &Vector3<f64>, vertices: &[Vector3<f64>]) 
     }
 }
 
+/// Segments per bounding sphere of an [`IndexedPolyline`].
+const CHUNK_SEGMENTS: usize = 16;
+
+/// A polyline with a bounding sphere around every [`CHUNK_SEGMENTS`] consecutive segments, so
+/// that the exact distance from a point need not visit every segment: a chunk whose sphere is
+/// farther than the nearest segment found so far cannot hold a nearer one.
+struct IndexedPolyline<'a> {
+    vertices: &'a [Vector3<f64>],
+    /// Per chunk: centre and radius (length unit) of a sphere holding its segments.
+    spheres: Vec<(Vector3<f64>, f64)>,
+}
+
+impl<'a> IndexedPolyline<'a> {
+    /// Indexes `vertices` (at least two).
+    fn new(vertices: &'a [Vector3<f64>]) -> Self {
+        let segments = vertices.len() - 1;
+        let spheres = (0..segments.div_ceil(CHUNK_SEGMENTS))
+            .map(|chunk| {
+                let points = &vertices[chunk * CHUNK_SEGMENTS..=((chunk + 1) * CHUNK_SEGMENTS).min(segments)];
+                let (low, high) = points.iter().fold((points[0], points[0]), |(low, high), p| (low.inf(p), high.sup(p)));
+                let centre = (low + high) * 0.5;
+                let radius = points.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max);
+                (centre, radius)
+            })
+            .collect();
+        Self { vertices, spheres }
+    }
+
+    /// The distance from `point` to segment `segment` (`vertices[segment] → vertices[segment + 1]`).
+    fn segment_distance(&self, point: &Vector3<f64>, segment: usize) -> f64 {
+        point_segment_distance(point, &self.vertices[segment], &self.vertices[segment + 1])
+    }
+
+    /// An upper bound of the distance from `point`: the distance to the segment `hint` and its
+    /// neighbours (clamped to the polyline).
+    fn distance_near(&self, point: &Vector3<f64>, hint: usize) -> f64 {
+        let last = self.vertices.len() - 2;
+        let hint = hint.min(last);
+        (hint.saturating_sub(1)..=(hint + 1).min(last))
+            .map(|segment| self.segment_distance(point, segment))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The exact distance from `point` to the polyline, given an upper bound of it.
+    fn distance(&self, point: &Vector3<f64>, upper_bound: f64) -> f64 {
+        self.nearest(point, upper_bound, 0).0
+    }
+
+    /// The exact distance from `point` to the polyline and the segment where it is reached,
+    /// given an upper bound of the distance reached at segment `bound_segment`.
+    fn nearest(&self, point: &Vector3<f64>, upper_bound: f64, bound_segment: usize) -> (f64, usize) {
+        let segments = self.vertices.len() - 1;
+        let mut best = (upper_bound, bound_segment);
+        for (chunk, (centre, radius)) in self.spheres.iter().enumerate() {
+            if (point - centre).norm() - radius >= best.0 {
+                continue;
+            }
+            for segment in chunk * CHUNK_SEGMENTS..((chunk + 1) * CHUNK_SEGMENTS).min(segments) {
+                let distance = self.segment_distance(point, segment);
+                if distance < best.0 {
+                    best = (distance, segment);
+                }
+            }
+        }
+        best
+    }
+
+    /// The exact distance from `point` to the polyline, searched first around segment `hint`
+    /// (for a run of nearby points, the previous point's segment); returns the segment reached.
+    fn nearest_from(&self, point: &Vector3<f64>, hint: usize) -> (f64, usize) {
+        let hint = hint.min(self.vertices.len() - 2);
+        self.nearest(point, self.segment_distance(point, hint), hint)
+    }
+}
+
 /// The raw tool pose at time `time` (s): positions interpolated linearly, orientations along
 /// the geodesic between neighbouring samples.
 fn raw_pose_at(
@@ -152,6 +227,9 @@ pub fn smoothing_metrics(
     let raw_positions: Vec<Vector3<f64>> = raw_tools.iter().map(|f| f.translation.vector).collect();
     let raw_rotations: Vec<Rotation3<f64>> = raw_tools.iter().map(|f| f.rotation).collect();
     let raw_duration = (raw.len() - 1) as f64 * smoothed.raw_period;
+    let raw_polyline = (raw_positions.len() > 1).then(|| IndexedPolyline::new(&raw_positions));
+    let seam_polyline = (seam.len() > 1).then(|| IndexedPolyline::new(seam));
+    let mut seam_segment = 0;
 
     let mut seam_deviation = Vec::with_capacity(smoothed.samples.len());
     let (mut raw_path, mut path_aligned, mut time_aligned, mut orientation) =
@@ -159,8 +237,25 @@ pub fn smoothing_metrics(
     for sample in &smoothed.samples {
         let tool = *forward_kinematics(chain, &sample.q).tool();
         let position = tool.translation.vector;
-        seam_deviation.push(point_polyline_distance(&position, seam));
-        raw_path = raw_path.max(point_polyline_distance(&position, &raw_positions));
+        seam_deviation.push(match &seam_polyline {
+            Some(polyline) => {
+                let (distance, segment) = polyline.nearest_from(&position, seam_segment);
+                seam_segment = segment;
+                distance
+            }
+            None => point_polyline_distance(&position, seam),
+        });
+        raw_path = match &raw_polyline {
+            // A sample nearer the raw path than the largest distance so far cannot raise it:
+            // the exact distance is needed only when the distance near the sample's own path
+            // time (an upper bound) exceeds it.
+            Some(polyline) => {
+                let hint = (sample.path_time / smoothed.raw_period).floor().max(0.0) as usize;
+                let near = polyline.distance_near(&position, hint);
+                if near > raw_path { raw_path.max(polyline.distance(&position, near)) } else { raw_path }
+            }
+            None => raw_path.max(point_polyline_distance(&position, &raw_positions)),
+        };
         let (aligned_position, aligned_rotation) =
             raw_pose_at(&raw_positions, &raw_rotations, smoothed.raw_period, sample.path_time);
         path_aligned = path_aligned.max((position - aligned_position).norm());
@@ -197,4 +292,38 @@ pub fn smoothing_metrics(
         added_duration: smoothed_duration - raw_duration,
         limit_usage: usage,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The indexed distance equals the brute-force one over every segment, for polylines that
+    /// wander and come back near themselves, from any hint.
+    #[test]
+    fn indexed_distance_equals_the_brute_force_distance() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for case in 0..200 {
+            let count = 2 + case % 90;
+            let mut vertices = vec![Vector3::zeros()];
+            for _ in 1..count {
+                let step = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+                vertices.push(vertices.last().unwrap() + step);
+            }
+            let polyline = IndexedPolyline::new(&vertices);
+            for _ in 0..20 {
+                let point = Vector3::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+                let hint = rng.random_range(0..count + 3);
+                let near = polyline.distance_near(&point, hint);
+                let brute = point_polyline_distance(&point, &vertices);
+                assert!(near >= brute);
+                assert_eq!(polyline.distance(&point, near), brute, "case {case}");
+                let (distance, segment) = polyline.nearest_from(&point, hint);
+                assert_eq!(distance, brute, "case {case}");
+                assert_eq!(polyline.segment_distance(&point, segment), brute, "case {case}");
+            }
+        }
+    }
 }
