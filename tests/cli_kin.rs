@@ -39,9 +39,9 @@ fn json_reports_the_example_1_start_pose_and_consistent_fields() {
     // X_i = [4, 4, 2 in] with orientation (0, 0, 0): the identity rotation.
     for (r, expected) in [4.0, 4.0, 2.0].iter().enumerate() {
         assert!((pose[r][3] - expected).abs() < 1e-8, "pose[{r}][3] = {}", pose[r][3]);
-        for c in 0..3 {
+        for (c, value) in pose[r][..3].iter().enumerate() {
             let identity = if r == c { 1.0 } else { 0.0 };
-            assert!((pose[r][c] - identity).abs() < 1e-8);
+            assert!((value - identity).abs() < 1e-8);
         }
     }
     assert_eq!(pose[3], vec![0.0, 0.0, 0.0, 1.0]);

@@ -92,7 +92,6 @@ fn duplicate_joint_names_and_too_many_joints_are_rejected() {
 
 #[test]
 fn atomic_writes_leave_the_old_file_on_failure_and_make_ordinary_files() {
-    use std::io::Write;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("out.csv");
     rp_planner::output::write_atomically(&path, |w| {

@@ -58,7 +58,7 @@ pub fn manipulability_and_gradient(j: &Jacobian, h: &Hessian) -> (f64, JointVect
         let u_k = u.column(k);
         let v_k = v_t.row(k).transpose();
         for (i, g) in gradient.iter_mut().enumerate().take(n) {
-            *g += others * u_k.dot(&(h.slice(i) * &v_k));
+            *g += others * u_k.dot(&(h.slice(i) * v_k));
         }
     }
     (w, gradient)

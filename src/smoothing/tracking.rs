@@ -37,6 +37,8 @@ pub fn admissible_target(
 
 /// Sets `input`'s target to raw sample `k ≥ 1` with central-difference rate and acceleration,
 /// or to the last raw sample at rest when `k` is the last.
+// `j` indexes the raw samples, Ruckig's target and the limits alike.
+#[allow(clippy::needless_range_loop)]
 fn set_target(
     input: &mut InputParameter,
     smoother: &Smoother,
