@@ -6,7 +6,7 @@ use crate::controller::ControllerKind;
 use crate::error::{Error, Result};
 use crate::kinematics::JointVector;
 use crate::output::OutputFile;
-use crate::planner::{in_run, plan};
+use crate::planner::{in_run, plan_with_progress};
 use crate::problem::Problem;
 use crate::robot::{JointLimits, Robot};
 use crate::smoothing::{SmoothedTrajectory, Smoother, SmoothingMetrics, smoothing_metrics, write_smoothed_csv};
@@ -66,8 +66,28 @@ impl PlannedRun {
 /// Plans `problem` with controller `kind` and, when `smooth` is set, smooths the result with
 /// the problem's `[smoothing]` settings; fails only when planning fails.
 pub fn plan_and_smooth(problem: &Problem, kind: ControllerKind, smooth: bool) -> Result<PlannedRun> {
-    let trajectory = plan(problem, kind)?;
+    plan_and_smooth_with_progress(problem, kind, smooth, &mut |_| {})
+}
+
+/// What a long pipeline run is doing, for a progress display.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Control step `k` (of `0..=` the seam's step count) has been recorded.
+    Step(usize),
+    /// Planning is done and smoothing has begun.
+    Smoothing,
+}
+
+/// [`plan_and_smooth`], reporting each [`Stage`] to `on_stage` as it is reached.
+pub fn plan_and_smooth_with_progress(
+    problem: &Problem,
+    kind: ControllerKind,
+    smooth: bool,
+    on_stage: &mut dyn FnMut(Stage),
+) -> Result<PlannedRun> {
+    let trajectory = plan_with_progress(problem, kind, &mut |k| on_stage(Stage::Step(k)))?;
     let smoothing = if smooth {
+        on_stage(Stage::Smoothing);
         match smooth_trajectory(problem, &trajectory) {
             Ok(smoothed) => SmoothingOutcome::Smoothed(smoothed),
             Err(error) => SmoothingOutcome::Failed(error),
@@ -82,7 +102,17 @@ pub fn plan_and_smooth(problem: &Problem, kind: ControllerKind, smooth: bool) ->
 /// the problem's `[smoothing]` settings; a smoothing failure is an error here (see
 /// [`plan_and_smooth`] to keep the raw trajectory).
 pub fn run_controller(problem: &Problem, kind: ControllerKind, smooth: bool) -> Result<ControllerRun> {
-    match plan_and_smooth(problem, kind, smooth)?.into_run() {
+    run_controller_with_progress(problem, kind, smooth, &mut |_| {})
+}
+
+/// [`run_controller`], reporting each [`Stage`] to `on_stage` as it is reached.
+pub fn run_controller_with_progress(
+    problem: &Problem,
+    kind: ControllerKind,
+    smooth: bool,
+    on_stage: &mut dyn FnMut(Stage),
+) -> Result<ControllerRun> {
+    match plan_and_smooth_with_progress(problem, kind, smooth, on_stage)?.into_run() {
         (_, Some(failure)) => Err(failure),
         (run, None) => Ok(run),
     }

@@ -39,10 +39,21 @@ pub const SINGULAR_TOLERANCE: f64 = DEFAULT_PSEUDO_INVERSE_CUTOFF;
 /// Runs controller `kind` on `problem`, which must have a `[seam]` and a `[start]`. Errors
 /// name the file (and, past the start, the controller and the step).
 pub fn plan(problem: &Problem, kind: ControllerKind) -> Result<Trajectory> {
+    plan_with_progress(problem, kind, &mut |_| {})
+}
+
+/// [`plan`], calling `on_step(k)` after each step `k` (`0..=`[`Seam::step_count`]) has been
+/// recorded, for a progress display.
+pub fn plan_with_progress(
+    problem: &Problem,
+    kind: ControllerKind,
+    on_step: &mut dyn FnMut(usize),
+) -> Result<Trajectory> {
     let (seam, start) = seam_and_start(problem)?;
     let mut controller = build_controller(kind, &problem.robot, seam.task(), &problem.controller)
         .map_err(in_run(problem, kind))?;
-    follow_seam(&problem.robot, seam, &start, controller.as_mut()).map_err(in_run(problem, kind))
+    follow_seam_with_progress(&problem.robot, seam, &start, controller.as_mut(), on_step)
+        .map_err(in_run(problem, kind))
 }
 
 /// Wraps an error of controller `kind`'s run of `problem` so that it names the file and the
@@ -277,6 +288,17 @@ pub fn follow_seam(
     start: &JointVector,
     controller: &mut dyn Controller,
 ) -> Result<Trajectory> {
+    follow_seam_with_progress(robot, seam, start, controller, &mut |_| {})
+}
+
+/// [`follow_seam`], calling `on_step(k)` after each step `k` has been recorded.
+pub fn follow_seam_with_progress(
+    robot: &Robot,
+    seam: &Seam,
+    start: &JointVector,
+    controller: &mut dyn Controller,
+    on_step: &mut dyn FnMut(usize),
+) -> Result<Trajectory> {
     let chain = &robot.chain;
     let n = robot.dof();
     let steps = seam.step_count();
@@ -339,6 +361,7 @@ pub fn follow_seam(
             previous_rate = output.rate;
         }
         records.push(record);
+        on_step(k);
     }
     if let Some(loss) = watch.loss() {
         return Err(Error::OffSeam(loss));

@@ -99,6 +99,7 @@ fn run_writes_one_csv_per_controller_with_units_in_the_header() {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
+    assert!(output.stderr.is_empty(), "stderr is not a terminal, so no progress: {}", String::from_utf8_lossy(&output.stderr));
     let stdout = String::from_utf8_lossy(&output.stdout);
     for kind in ControllerKind::ALL {
         assert!(

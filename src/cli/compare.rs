@@ -4,13 +4,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
-use indicatif::{ProgressBar, ProgressStyle};
 use rp_planner::controller::ControllerKind;
 use rp_planner::output::{OutputFile, write_files};
-use rp_planner::pipeline::{ControllerRun, run_controller};
+use rp_planner::pipeline::{ControllerRun, run_controller_with_progress};
 use rp_planner::report::{ReportInput, RunSummary, problem_name, render_html, render_markdown};
 use rp_planner::Problem;
 
+use super::progress::StepProgress;
 use super::summary::run_text;
 
 /// Arguments of `rp-planner compare`.
@@ -51,26 +51,21 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
         _ => anyhow::bail!("give either PROBLEM or --all DIR"),
     };
     let kinds = ControllerKind::ALL;
-    let progress = ProgressBar::new((jobs.len() * (kinds.len() + 1)) as u64);
-    progress.set_style(
-        ProgressStyle::with_template("{elapsed:>4} [{bar:30}] {pos}/{len} {msg}")
-            .map_err(|e| anyhow::anyhow!("progress bar template: {e}"))?
-            .progress_chars("=> "),
-    );
+    let steps = |problem: &Problem| problem.seam.as_ref().map_or(0, |seam| seam.step_count() as u64 + 1);
+    let progress = StepProgress::new(jobs.iter().map(|(problem, _)| steps(problem) * kinds.len() as u64).sum())?;
     let mut rendered = Vec::with_capacity(jobs.len());
     for (problem, dir) in &jobs {
         let name = problem_name(&problem.origin);
         let mut runs: Vec<ControllerRun> = Vec::with_capacity(kinds.len());
         for kind in kinds {
-            progress.set_message(format!("{name}: {kind}{}", if args.no_smooth { "" } else { " and smoothing" }));
-            runs.push(run_controller(problem, kind, !args.no_smooth)?);
-            progress.inc(1);
+            let label = format!("{name}: {kind}");
+            runs.push(run_controller_with_progress(problem, kind, !args.no_smooth, &mut progress.stages(&label))?);
+            progress.finish_run(steps(problem));
         }
-        progress.set_message(format!("{name}: report"));
+        progress.say(format!("{name}: report"));
         rendered.push(render(problem, &runs, dir)?);
-        progress.inc(1);
     }
-    progress.finish_and_clear();
+    progress.clear();
 
     for job in &rendered {
         write_files(&job.dir, &job.files)?;

@@ -4,6 +4,7 @@ pub mod compare;
 pub mod ik;
 pub mod kin;
 pub mod map;
+pub mod progress;
 pub mod run;
 pub mod summary;
 

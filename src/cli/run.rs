@@ -6,13 +6,14 @@ use std::path::{Path, PathBuf};
 
 use rp_planner::controller::{ControllerKind, StepOutcome};
 use rp_planner::output::{check_output_dir, write_files};
-use rp_planner::pipeline::{PlannedRun, plan_and_smooth};
+use rp_planner::pipeline::{PlannedRun, plan_and_smooth_with_progress};
 use rp_planner::planner::SINGULAR_TOLERANCE;
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 use rp_planner::report::{RunSeries, RunSummary};
 use rp_planner::smoothing::SmoothingStep;
 use rp_planner::{Error, Problem, Trajectory};
 
+use super::progress::StepProgress;
 use super::summary::run_text;
 
 /// Which controller(s) to run.
@@ -66,12 +67,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         Some(path) => Problem::from_file(path)?,
         None => Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM))?,
     };
-    let planned = args
-        .controller
-        .kinds()
+    let kinds = args.controller.kinds();
+    let steps = problem.seam.as_ref().map_or(0, |seam| seam.step_count() as u64 + 1);
+    let progress = StepProgress::new(steps * kinds.len() as u64)?;
+    let planned = kinds
         .into_iter()
-        .map(|kind| plan_and_smooth(&problem, kind, !args.no_smooth))
-        .collect::<Result<Vec<PlannedRun>, _>>()?;
+        .map(|kind| {
+            let label = kind.to_string();
+            let planned = plan_and_smooth_with_progress(&problem, kind, !args.no_smooth, &mut progress.stages(&label));
+            progress.finish_run(steps);
+            planned
+        })
+        .collect::<Result<Vec<PlannedRun>, _>>();
+    progress.clear();
+    let planned = planned?;
     let (runs, failures): (Vec<_>, Vec<_>) = planned.into_iter().map(PlannedRun::into_run).unzip();
     let files = runs.iter().map(|run| run.csv_files(&problem.robot)).collect::<Result<Vec<_>, _>>()?;
     for ((run, files), failure) in runs.iter().zip(&files).zip(&failures) {
