@@ -361,6 +361,7 @@ fn check_table(dir: &Path, problem: &Problem, table: &Table) -> Vec<Recomputed> 
         assert_eq!(cell("QP fallback"), flagged("fallback_"));
         assert_eq!(cell("acceleration bound dropped"), flagged("+acceleration_relaxed"));
         assert_eq!(cell("J⁺v alone exceeds a rate limit"), flagged("+task_exceeds_rate_limit"));
+        assert_eq!(cell("singular Jacobian"), flagged("+singular"));
 
         let solve: Vec<f64> = commanded.iter().map(|&row| raw.number(row, "solve_us")).collect();
         assert_printed(&cell("median (µs)"), percentile(&solve, 50.0), &what("median"));

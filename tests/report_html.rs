@@ -384,25 +384,31 @@ fn flagged_steps_are_counted_told_charted_and_listed() {
     }
     runs[2].flags[40] = Some(StepFlags { fallback: Some("numerical_error"), acceleration_relaxed: true, ..StepFlags::default() });
     runs[1].flags[70] = Some(StepFlags { task_exceeds_rate_limit: true, ..StepFlags::default() });
+    runs[0].flags[80] = Some(StepFlags { singular: true, ..StepFlags::default() });
+    runs[0].flags[81] = Some(StepFlags { singular: true, ..StepFlags::default() });
     let qp = RunSummary::of(&runs[2], &robot);
     assert_eq!(qp.fallback_steps, failed);
     assert_eq!(qp.fallback_failures, [("max_iterations", 4), ("numerical_error", 1)]);
     assert_eq!(qp.acceleration_relaxed_steps, [40]);
     assert_eq!(RunSummary::of(&runs[1], &robot).task_exceeds_rate_limit_steps, [70]);
+    assert_eq!(RunSummary::of(&runs[0], &robot).singular_steps, [80, 81]);
 
     let input = paper_report(&robot, runs.clone());
     let html = render_html(&input).unwrap();
     let strip = chart(&html, "chart-flags");
     // One row per (run, kind) that occurs, one mark per flagged step.
-    assert_eq!(strip.matches(r#"<path class="series""#).count(), 3);
-    assert_eq!(strip.matches('M').count(), failed.len() + 1 + 1);
+    assert_eq!(strip.matches(r#"<path class="series""#).count(), 4);
+    assert_eq!(strip.matches('M').count(), failed.len() + 1 + 1 + 2);
     assert!(html.contains("QP fallback: 5 steps (10–13, 40)"), "flagged steps listed as ranges");
+    assert!(html.contains("singular Jacobian: 2 steps (80–81)"), "singular steps listed");
     assert!(!html.contains("No control step of any controller was flagged"));
     let md = render_markdown(&input).unwrap();
     assert!(md.contains("| QP fallback | 0 | 0 | **5** |"), "{md}");
     assert!(md.contains("The QP failed at 5 steps (max_iterations at 4 steps and numerical_error at 1 step), first at step 10"));
     assert!(md.contains("An acceleration bound had to be dropped at 1 step (first at step 40)."));
     assert!(md.contains("At 1 step the task velocity alone needed more than a joint's rate limit (first at step 70, t = 2.8 s)."));
+    assert!(md.contains("| singular Jacobian | **2** | 0 | 0 |"), "{md}");
+    assert!(md.contains("The Jacobian was singular at 2 steps (first at step 80, t = 3.2 s): the lost direction was dropped."), "{md}");
 
     // Without flags there is no strip, and the page says so.
     let html = render_html(&paper_report(&robot, three_runs(&robot, 120))).unwrap();

@@ -11,7 +11,7 @@ use rp_planner::report::{ReportInput, RunSummary, problem_name, render_html, ren
 use rp_planner::Problem;
 
 use super::progress::StepProgress;
-use super::summary::run_text;
+use super::summary::{run_text, step_text};
 
 /// Arguments of `rp-planner compare`.
 #[derive(Debug, clap::Args)]
@@ -84,6 +84,7 @@ fn render(problem: &Problem, runs: &[ControllerRun], dir: &Path) -> anyhow::Resu
         let csvs = run.csv_files(&problem.robot)?;
         let paths: Vec<PathBuf> = csvs.iter().map(|file| dir.join(&file.name)).collect();
         console.push_str(&run_text(&problem.robot, &series.controller, &RunSummary::of(series, &problem.robot), &paths));
+        console.push_str(&step_text(&run.trajectory));
         files.extend(csvs);
     }
     files.push(OutputFile { name: "report.md".into(), contents: render_markdown(&input)?.into_bytes() });

@@ -1,20 +1,18 @@
 //! `rp-planner run`: follow the problem's seam with one controller (or all), smooth the result
 //! and write the per-step and the smoothed CSV.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use rp_planner::controller::{ControllerKind, StepOutcome};
+use rp_planner::controller::ControllerKind;
 use rp_planner::output::{check_output_dir, write_files};
 use rp_planner::pipeline::{PlannedRun, plan_and_smooth_with_progress};
-use rp_planner::planner::SINGULAR_TOLERANCE;
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 use rp_planner::report::{RunSeries, RunSummary};
 use rp_planner::smoothing::SmoothingStep;
-use rp_planner::{Error, Problem, Trajectory};
+use rp_planner::{Error, Problem};
 
 use super::progress::StepProgress;
-use super::summary::run_text;
+use super::summary::{run_text, step_text};
 
 /// Which controller(s) to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -126,54 +124,4 @@ fn smoothing_failure_text(problem: &Problem, error: &Error, path: &Path) -> Stri
         "  smoothing       FAILED{at}: {inner}; {} not written, the raw trajectory above is complete\n",
         path.display()
     )
-}
-
-/// `1 step`, `2 steps`.
-fn step_count(count: usize) -> String {
-    if count == 1 { "1 step".to_string() } else { format!("{count} steps") }
-}
-
-/// The lines on how the steps went: how many had each outcome, the first QP fallback and why,
-/// and the steps whose Jacobian was singular.
-fn step_text(trajectory: &Trajectory) -> String {
-    let mut counts = [("exact", 0), ("solved", 0), ("almost_solved", 0), ("fallback", 0)];
-    let (mut fallbacks, mut first_fallback) = (0, None);
-    let (mut singular, mut first_singular) = (0, None);
-    for record in &trajectory.records {
-        let Some(status) = record.status else { continue };
-        let index = match status.outcome {
-            StepOutcome::Exact => 0,
-            StepOutcome::Solved => 1,
-            StepOutcome::AlmostSolved => 2,
-            StepOutcome::Fallback(failure) => {
-                fallbacks += 1;
-                first_fallback.get_or_insert((record.step, failure.name()));
-                3
-            }
-        };
-        counts[index].1 += 1;
-        if status.singular {
-            singular += 1;
-            first_singular.get_or_insert((record.step, record.sigma_min));
-        }
-    }
-    let outcomes: Vec<String> =
-        counts.iter().filter(|(_, n)| *n > 0).map(|(name, n)| format!("{n} {name}")).collect();
-    let mut out = String::new();
-    let _ = writeln!(out, "  status          {}", if outcomes.is_empty() { "no steps".to_string() } else { outcomes.join(", ") });
-    if let Some((step, failure)) = first_fallback {
-        let _ = writeln!(
-            out,
-            "  QP fallback     {}, first at step {step} ({failure}): the pseudo-inverse step scaled into the rate and position bounds was used",
-            step_count(fallbacks)
-        );
-    }
-    if let Some((step, sigma_min)) = first_singular {
-        let _ = writeln!(
-            out,
-            "  singular        {} with a singular Jacobian (sigma_min <= {SINGULAR_TOLERANCE:e} sigma_max), first at step {step} (sigma_min {sigma_min:.3e}): the lost direction was dropped (pinv, projection) or damped (qp)",
-            step_count(singular)
-        );
-    }
-    out
 }

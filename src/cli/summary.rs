@@ -4,9 +4,11 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use rp_planner::controller::StepOutcome;
 use rp_planner::kinematics::JointKind;
+use rp_planner::planner::SINGULAR_TOLERANCE;
 use rp_planner::report::{RunSummary, Violations};
-use rp_planner::Robot;
+use rp_planner::{Robot, Trajectory};
 
 /// The lines on one run: its figures and, when it was smoothed, what smoothing cost. `files`
 /// are the paths its CSVs were written to.
@@ -38,13 +40,6 @@ pub fn run_text(robot: &Robot, controller: &str, summary: &RunSummary, files: &[
         "  step time       median {:.2} us, p99 {:.2} us, max {:.2} us",
         s.solve_us_median, s.solve_us_p99, s.solve_us_max
     );
-    let (fallbacks, relaxed) = (s.fallback_steps.len(), s.acceleration_relaxed_steps.len());
-    if fallbacks > 0 || relaxed > 0 {
-        let _ = writeln!(
-            out,
-            "  flagged         {fallbacks} QP fallback steps, {relaxed} steps with an acceleration bound dropped"
-        );
-    }
     if let Some(m) = &s.smoothing {
         let _ = writeln!(
             out,
@@ -89,4 +84,66 @@ fn violations_text(robot: &Robot, violations: &Violations, per: &str) -> String 
         spec.name,
         worst.worst_step
     )
+}
+
+/// `1 step`, `2 steps`.
+fn step_count(count: usize) -> String {
+    if count == 1 { "1 step".to_string() } else { format!("{count} steps") }
+}
+
+/// The lines on how the steps went: how many had each outcome, the first QP fallback and why,
+/// the steps that dropped an acceleration bound, and those whose Jacobian was singular.
+pub fn step_text(trajectory: &Trajectory) -> String {
+    let mut counts = [("exact", 0), ("solved", 0), ("almost_solved", 0), ("fallback", 0)];
+    let (mut fallbacks, mut first_fallback) = (0, None);
+    let (mut singular, mut first_singular) = (0, None);
+    let (mut relaxed, mut first_relaxed) = (0, None);
+    for record in &trajectory.records {
+        let Some(status) = record.status else { continue };
+        let index = match status.outcome {
+            StepOutcome::Exact => 0,
+            StepOutcome::Solved => 1,
+            StepOutcome::AlmostSolved => 2,
+            StepOutcome::Fallback(failure) => {
+                fallbacks += 1;
+                first_fallback.get_or_insert((record.step, failure.name()));
+                3
+            }
+        };
+        counts[index].1 += 1;
+        if status.acceleration_relaxed {
+            relaxed += 1;
+            first_relaxed.get_or_insert(record.step);
+        }
+        if status.singular {
+            singular += 1;
+            first_singular.get_or_insert((record.step, record.sigma_min));
+        }
+    }
+    let outcomes: Vec<String> =
+        counts.iter().filter(|(_, n)| *n > 0).map(|(name, n)| format!("{n} {name}")).collect();
+    let mut out = String::new();
+    let _ = writeln!(out, "  status          {}", if outcomes.is_empty() { "no steps".to_string() } else { outcomes.join(", ") });
+    if let Some((step, failure)) = first_fallback {
+        let _ = writeln!(
+            out,
+            "  QP fallback     {}, first at step {step} ({failure}): the pseudo-inverse step scaled into the rate and position bounds was used",
+            step_count(fallbacks)
+        );
+    }
+    if let Some(step) = first_relaxed {
+        let _ = writeln!(
+            out,
+            "  acceleration    bound dropped at {}, first at step {step}: the rate and position bounds alone could not be met with it",
+            step_count(relaxed)
+        );
+    }
+    if let Some((step, sigma_min)) = first_singular {
+        let _ = writeln!(
+            out,
+            "  singular        {} with a singular Jacobian (sigma_min <= {SINGULAR_TOLERANCE:e} sigma_max), first at step {step} (sigma_min {sigma_min:.3e}): the lost direction was dropped (pinv, projection) or damped (qp)",
+            step_count(singular)
+        );
+    }
+    out
 }

@@ -162,10 +162,11 @@ fn error_chart(id: &str, title: &str, x_title: &str, y_title: &str, series: Vec<
 type FlagTest = fn(&StepFlags) -> bool;
 
 /// The kinds of flag a step can carry, with their row labels.
-const FLAG_KINDS: [(&str, FlagTest); 3] = [
+const FLAG_KINDS: [(&str, FlagTest); 4] = [
     ("QP fallback", |f| f.fallback.is_some()),
     ("acceleration bound dropped", |f| f.acceleration_relaxed),
     ("J⁺v exceeds a rate limit", |f| f.task_exceeds_rate_limit),
+    ("singular Jacobian", |f| f.singular),
 ];
 
 /// One row per run and kind of flag that occurs, marking the times of the flagged steps.

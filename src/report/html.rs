@@ -147,6 +147,7 @@ fn flags_section(input: &ReportInput<'_>, summaries: &[RunSummary], charts: &Cha
             ("QP fallback", &summary.fallback_steps),
             ("acceleration bound dropped", &summary.acceleration_relaxed_steps),
             ("J⁺v alone exceeds a rate limit", &summary.task_exceeds_rate_limit_steps),
+            ("singular Jacobian", &summary.singular_steps),
         ] {
             if flagged.is_empty() {
                 continue;

@@ -115,6 +115,9 @@ pub struct StepFlags {
     pub acceleration_relaxed: bool,
     /// The task velocity alone needed more than a joint's rate limit.
     pub task_exceeds_rate_limit: bool,
+    /// The Jacobian was singular (`σ_min ≤` [`crate::planner::SINGULAR_TOLERANCE`] `· σ_max`):
+    /// the lost direction was dropped (pinv, projection) or damped (qp).
+    pub singular: bool,
 }
 
 /// A smoothed trajectory: its samples and what smoothing cost.

@@ -295,6 +295,14 @@ fn run_paragraph(robot: &Robot, run: &RunSeries, s: &RunSummary) -> String {
             time(run.t_s[first])
         ));
     }
+    if let Some(&first) = s.singular_steps.first() {
+        out.push(format!(
+            "The Jacobian was singular at {} (first at step {first}, t = {} s): the lost direction was {}.",
+            steps(s.singular_steps.len()),
+            time(run.t_s[first]),
+            if run.controller == "qp" { "damped" } else { "dropped" }
+        ));
+    }
     if let Some(m) = &s.smoothing {
         let raw = s.duration;
         let stretch = if raw > 0.0 && m.duration > 1.5 * raw {
@@ -382,13 +390,16 @@ fn comparison_paragraph(robot: &Robot, runs: &[RunSeries], summaries: &[RunSumma
     let flagged: Vec<String> = runs
         .iter()
         .zip(summaries)
-        .filter(|(_, s)| !s.fallback_steps.is_empty() || !s.acceleration_relaxed_steps.is_empty())
+        .filter(|(_, s)| {
+            !s.fallback_steps.is_empty() || !s.acceleration_relaxed_steps.is_empty() || !s.singular_steps.is_empty()
+        })
         .map(|(run, s)| {
             format!(
-                "{} ({} with a QP fallback, {} with an acceleration bound dropped)",
+                "{} ({} with a QP fallback, {} with an acceleration bound dropped, {} with a singular Jacobian)",
                 run.controller,
                 steps(s.fallback_steps.len()),
-                steps(s.acceleration_relaxed_steps.len())
+                steps(s.acceleration_relaxed_steps.len()),
+                steps(s.singular_steps.len())
             )
         })
         .collect();

@@ -19,6 +19,7 @@ impl StepFlags {
             },
             acceleration_relaxed: status.acceleration_relaxed,
             task_exceeds_rate_limit: status.task_exceeds_rate_limit,
+            singular: status.singular,
         }
     }
 }

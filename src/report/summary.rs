@@ -183,6 +183,8 @@ pub struct RunSummary {
     pub acceleration_relaxed_steps: Vec<usize>,
     /// Records whose task velocity alone needed more than a rate limit.
     pub task_exceeds_rate_limit_steps: Vec<usize>,
+    /// Records whose Jacobian was singular.
+    pub singular_steps: Vec<usize>,
     /// Median per-step solve time over the control steps (µs, nearest rank).
     pub solve_us_median: f64,
     /// 99th percentile (nearest rank) of the per-step solve time (µs).
@@ -281,6 +283,7 @@ impl RunSummary {
             fallback_failures,
             acceleration_relaxed_steps: steps_where(|f| f.acceleration_relaxed),
             task_exceeds_rate_limit_steps: steps_where(|f| f.task_exceeds_rate_limit),
+            singular_steps: steps_where(|f| f.singular),
             solve_us_median: nearest_rank_percentile(&solve, 50.0),
             solve_us_p99: nearest_rank_percentile(&solve, 99.0),
             solve_us_max: solve.last().copied().unwrap_or(0.0),

@@ -117,6 +117,7 @@ impl FigureTable {
         figure_row(&mut rows, "QP fallback".into(), &|s, _| count(s.fallback_steps.len()));
         figure_row(&mut rows, "acceleration bound dropped".into(), &|s, _| count(s.acceleration_relaxed_steps.len()));
         figure_row(&mut rows, "J⁺v alone exceeds a rate limit".into(), &|s, _| count(s.task_exceeds_rate_limit_steps.len()));
+        figure_row(&mut rows, "singular Jacobian".into(), &|s, _| count(s.singular_steps.len()));
 
         rows.push(Row::Section("Solve time per control step (wall time, varies from run to run)"));
         for (label, value) in [
