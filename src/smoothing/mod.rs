@@ -83,6 +83,8 @@ pub use failure::{
 pub use metrics::{LimitUsage, SmoothingMetrics, point_polyline_distance, smoothing_metrics};
 pub use tracking::{LIMIT_HAIR, admissible_target};
 
+use ruckig::{InputParameter, OutputParameter, Ruckig};
+
 use crate::error::{Error, Result};
 use crate::kinematics::{JointVector, MAX_JOINTS};
 use crate::robot::JointLimits;
@@ -276,6 +278,24 @@ impl Smoother {
             attempts,
             samples,
         })
+    }
+
+    /// One online Ruckig cycle producing output sample `i`: updates `output`, makes its state
+    /// the next cycle's current state in `input`, and returns the progress and the sample's
+    /// time; fails with the sample on a Ruckig error or past `max_duration`.
+    fn advance(
+        &self,
+        ruckig: &mut Ruckig,
+        input: &mut InputParameter,
+        output: &mut OutputParameter,
+        i: usize,
+    ) -> Result<(RuckigProgress, f64)> {
+        let progress = ruckig_outcome(ruckig.update(input, output)).map_err(|f| ruckig_error(i, f))?;
+        let t = self.sample_time(i)?;
+        input.current_position.copy_from_slice(&output.new_position);
+        input.current_velocity.copy_from_slice(&output.new_velocity);
+        input.current_acceleration.copy_from_slice(&output.new_acceleration);
+        Ok((progress, t))
     }
 
     /// The time of output sample `i`, or the error for exceeding `max_duration` there.

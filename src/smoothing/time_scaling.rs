@@ -6,7 +6,7 @@ use ruckig::{InputParameter, OutputParameter, Ruckig, Trajectory};
 use super::path::{IntervalBounds, JointSpline};
 use super::{
     DerivativeLimits, LimitKind, RuckigProgress, SmoothedSample, Smoother, SmoothingFailure, SmoothingStep,
-    at_rest, ruckig_error, ruckig_outcome,
+    at_rest, ruckig_outcome,
 };
 use crate::error::{Error, Result};
 use crate::kinematics::JointVector;
@@ -317,12 +317,7 @@ fn follow_profile(
         input.max_velocity[0] = guard.offer(&mut input, cap, acceleration);
         input.max_acceleration[0] = acceleration;
 
-        let progress =
-            ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
-        let t = smoother.sample_time(i)?;
-        input.current_position.copy_from_slice(&output.new_position);
-        input.current_velocity.copy_from_slice(&output.new_velocity);
-        input.current_acceleration.copy_from_slice(&output.new_acceleration);
+        let (progress, t) = smoother.advance(&mut ruckig, &mut input, &mut output, i)?;
         samples.push(path_sample(
             spline,
             t,

@@ -3,7 +3,7 @@
 
 use ruckig::{InputParameter, OutputParameter, Ruckig};
 
-use super::{RuckigProgress, SmoothedSample, Smoother, at_rest, ruckig_error, ruckig_outcome};
+use super::{RuckigProgress, SmoothedSample, Smoother, at_rest};
 use crate::error::Result;
 use crate::kinematics::JointVector;
 
@@ -96,12 +96,7 @@ pub(super) fn smooth(
             target = next;
             set_target(&mut input, smoother, raw, raw_period, target);
         }
-        let progress =
-            ruckig_outcome(ruckig.update(&mut input, &mut output)).map_err(|f| ruckig_error(i, f))?;
-        let t = smoother.sample_time(i)?;
-        input.current_position.copy_from_slice(&output.new_position);
-        input.current_velocity.copy_from_slice(&output.new_velocity);
-        input.current_acceleration.copy_from_slice(&output.new_acceleration);
+        let (progress, t) = smoother.advance(&mut ruckig, &mut input, &mut output, i)?;
         let mut sample = at_rest(t, t.min(raw_duration), &JointVector::zeros(), dof);
         sample.q.as_mut_slice()[..dof].copy_from_slice(&output.new_position);
         sample.qd.as_mut_slice()[..dof].copy_from_slice(&output.new_velocity);
