@@ -164,7 +164,7 @@ fn flags_section(input: &ReportInput<'_>, summaries: &[RunSummary], charts: &Cha
         }
     }
     if !any {
-        html.push_str("<p class=\"none\">No control step of any controller was flagged: no QP fallback, no acceleration bound dropped, no task velocity beyond a rate limit.</p>\n");
+        html.push_str("<p class=\"none\">No control step of any controller was flagged: no QP fallback, no acceleration bound dropped, no task velocity beyond a rate limit, no singular Jacobian.</p>\n");
     }
     html.push_str("</div></div>\n");
     if let Some(flags) = &charts.flags {
