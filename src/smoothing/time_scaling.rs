@@ -73,6 +73,10 @@ const CAP_RAISE: f64 = 1e-6;
 /// cap as requested and raised by [`CAP_RAISE`] and passes on the faster of the two, so that
 /// `ṡ` may exceed its cap by at most one part in a million (every cap keeps at least 5 % of
 /// each velocity limit and 10 % of each acceleration limit in reserve).
+///
+/// Reproducing input (ruckig 0.19.4, offline `calculate`, 1 DoF): position 12.40177659566786,
+/// velocity 0.918975992130673, acceleration 1.3421003622712075, target 16.0 at rest, limits
+/// v 1.0, a 2.2230860084254016, j 11.115430042127011: 7.082 s; with v 1 + 1e-6: 3.926 s.
 struct SpeedCapGuard {
     planner: Ruckig,
     plan: Trajectory,
