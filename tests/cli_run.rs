@@ -344,3 +344,46 @@ fn a_non_finite_value_is_an_error_naming_the_step_and_leaves_no_file() {
         "no temporary file left either"
     );
 }
+
+/// In a terminal, `run` shows its progress on stderr, counted in control steps and naming the
+/// controller; the terminal is a pseudo-terminal opened by CPython's `pty` module (CPython is
+/// on every machine this project supports). Without python3 the test says so and is skipped.
+#[test]
+fn a_terminal_gets_a_progress_bar_counted_in_steps() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let example = std::fs::read_to_string(problems_dir().join("paper_example1.toml")).expect("readable");
+    let robot = problems_dir().join("rhino_xr3_positioner.toml");
+    // 40 000 steps of 0.4 ms: long enough for several redraws.
+    let long = example
+        .replace("robot_file = \"rhino_xr3_positioner.toml\"", &format!("robot_file = {:?}", robot.to_str().expect("utf-8")))
+        .replacen("dt = 0.04 ", "dt = 0.0004 ", 1);
+    assert_ne!(long, example, "the example's dt and robot_file lines moved");
+    let problem = dir.path().join("long.toml");
+    std::fs::write(&problem, long).expect("writable");
+    // `pty.spawn` copies what the child writes to the terminal (stdout and stderr) to stdout.
+    let script = "import os, pty, sys\n\
+                  status = pty.spawn(sys.argv[1:])\n\
+                  sys.exit(os.waitstatus_to_exitcode(status))\n";
+    let binary_path = env!("CARGO_BIN_EXE_rp-planner");
+    let output = match Command::new("python3")
+        .args(["-c", script, binary_path, "run", problem.to_str().expect("utf-8"), "--no-smooth", "--out", "out"])
+        .current_dir(dir.path())
+        .output()
+    {
+        Ok(output) => output,
+        Err(error) => {
+            eprintln!("SKIPPED: python3 is not available to open a pseudo-terminal ({error})");
+            return;
+        }
+    };
+    let terminal = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{terminal}{}", String::from_utf8_lossy(&output.stderr));
+    let percents: Vec<u32> = terminal
+        .split(['\r', '\n'])
+        .filter(|line| line.contains(" qp"))
+        .filter_map(|line| line.split('%').next()?.split_whitespace().last()?.parse().ok())
+        .collect();
+    assert!(percents.len() >= 2, "several progress frames naming the controller: {terminal:?}");
+    assert!(percents.windows(2).all(|pair| pair[0] <= pair[1]), "progress only grows: {percents:?}");
+    assert!(terminal.contains("qp: 40000 steps"), "the summary follows the bar: {terminal}");
+}
