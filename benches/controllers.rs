@@ -13,12 +13,16 @@
 //! - 2026-12-14 02:11 UTC, same machine, quiet (nothing else running), QP manipulability gain
 //!   3e-6 (the default since the merge): pinv step 3.40 µs, projection step 4.35 µs, qp step
 //!   25.9 µs (5.9× projection), 400-step runs 2.48 / 2.76 / 9.86 ms.
+//! - 2026-12-14 03:21 UTC, quiet, after the planner stopped computing each step's forward
+//!   kinematics and Jacobian twice (the controller now takes the planner's configuration; the
+//!   step benches build it inside the timed closure): steps 3.41 / 4.29 / 24.6 µs, 400-step
+//!   runs 2.34 / 2.73 / 9.82 ms (pinv run −5.7 %).
 
 mod support;
 
 use criterion::Criterion;
-use rp_planner::controller::{ControllerKind, StepInput, build_controller};
-use rp_planner::kinematics::JointVector;
+use rp_planner::controller::{Controller, ControllerKind, StepInput, build_controller};
+use rp_planner::kinematics::{Configuration, JointVector};
 use rp_planner::planner::seam_and_start;
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 use rp_planner::{Problem, plan};
@@ -30,21 +34,28 @@ fn controllers(c: &mut Criterion) {
     let (seam, start) = seam_and_start(&problem).expect("example 1 has a seam and a start");
     let desired = seam.desired_pose(1);
     let previous_rate = JointVector::zeros();
-    let input = StepInput {
-        chain: &problem.robot.chain,
-        q: &start,
-        previous_rate: &previous_rate,
-        desired: &desired,
-        dt: seam.dt(),
+    let chain = &problem.robot.chain;
+    // A step as a run takes it: the configuration (forward kinematics and Jacobian) at `q`,
+    // then the controller's gradient and solve.
+    let step = |controller: &mut dyn Controller, q: &JointVector| {
+        let configuration = Configuration::new(chain, q);
+        let input = StepInput {
+            chain,
+            configuration: &configuration,
+            previous_rate: &previous_rate,
+            desired: &desired,
+            dt: seam.dt(),
+        };
+        controller.step(&input)
     };
     for kind in ControllerKind::ALL {
         let mut controller =
             build_controller(kind, &problem.robot, seam.task(), &problem.controller)
                 .expect("controller builds");
         // The first step builds the QP solver; a run reuses it for every later step.
-        controller.step(&input);
+        step(controller.as_mut(), &start);
         c.bench_function(&format!("{kind}_step"), |b| {
-            b.iter(|| controller.step(black_box(&input)))
+            b.iter(|| step(controller.as_mut(), black_box(&start)))
         });
     }
     for kind in ControllerKind::ALL {

@@ -307,13 +307,15 @@ pub fn follow_seam_with_progress(
     let mut watch = TrackingWatch::new(seam.bounds(), robot.length_unit);
     let mut q = *start;
     let mut previous_rate = JointVector::zeros();
+    let mut desired_now = seam.desired_pose(0);
     for k in 0..=steps {
+        // One configuration per step serves the record and the controller; its cost counts in
+        // the step's `solve_us` (kinematics, gradient, solve), the record's figures do not.
+        let started = Instant::now();
         let configuration = Configuration::new(chain, &q);
-        let (position_error, orientation_error) = tracking_error(
-            seam.task(),
-            &configuration.tool_pose(),
-            &seam.desired_pose(k),
-        );
+        let kinematics_time = started.elapsed();
+        let (position_error, orientation_error) =
+            tracking_error(seam.task(), &configuration.tool_pose(), &desired_now);
         let singular_values = configuration.singular_values();
         let sigma_min = singular_values.smallest();
         let mut record = StepRecord {
@@ -335,14 +337,14 @@ pub fn follow_seam_with_progress(
             let desired = seam.desired_pose(k + 1);
             let input = StepInput {
                 chain,
-                q: &q,
+                configuration: &configuration,
                 previous_rate: &previous_rate,
                 desired: &desired,
                 dt,
             };
-            let started = Instant::now();
+            let stepped = Instant::now();
             let mut output = controller.step(&input);
-            record.solve_us = started.elapsed().as_secs_f64() * 1e6;
+            record.solve_us = (kinematics_time + stepped.elapsed()).as_secs_f64() * 1e6;
             if let Some(j) = (0..n).find(|&j| !output.rate[j].is_finite()) {
                 if let Some(loss) = watch.loss() {
                     return Err(Error::OffSeam(loss));
@@ -359,6 +361,7 @@ pub fn follow_seam_with_progress(
             record.iterations = output.iterations;
             q += output.rate * dt;
             previous_rate = output.rate;
+            desired_now = desired;
         }
         records.push(record);
         on_step(k);

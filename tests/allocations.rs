@@ -63,14 +63,16 @@ fn controller_steps_do_not_allocate() {
         let mut per_step = Vec::with_capacity(50);
         for k in 0..50 {
             let desired = seam.desired_pose(k + 1);
+            // The step's kinematics, built by the caller, count with the step.
+            let before = allocations();
+            let configuration = Configuration::new(&problem.robot.chain, &q);
             let input = StepInput {
                 chain: &problem.robot.chain,
-                q: &q,
+                configuration: &configuration,
                 previous_rate: &zero,
                 desired: &desired,
                 dt: seam.dt(),
             };
-            let before = allocations();
             let output = controller.step(&input);
             per_step.push(allocations() - before);
             q += output.rate * seam.dt();

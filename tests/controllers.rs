@@ -388,9 +388,10 @@ fn qp_matches_the_closed_form_when_no_bound_is_active() {
     )
     .expect("builds");
     let zero = JointVector::zeros();
+    let at_start = Configuration::new(&wide.robot.chain, &start);
     let input = StepInput {
         chain: &wide.robot.chain,
-        q: &start,
+        configuration: &at_start,
         previous_rate: &zero,
         desired: &desired,
         dt,
@@ -598,9 +599,10 @@ fn the_reused_qp_solver_agrees_with_a_freshly_built_one() {
     let mut compared = 0;
     for k in 0..400 {
         let desired = seam.desired_pose(k + 1);
+        let configuration = Configuration::new(&problem.robot.chain, &q);
         let input = StepInput {
             chain: &problem.robot.chain,
-            q: &q,
+            configuration: &configuration,
             previous_rate: &zero,
             desired: &desired,
             dt: seam.dt(),

@@ -226,7 +226,7 @@ impl Controller for IntoSingularity {
         self.step += 1;
         let rate = match (k + 1).cmp(&self.at) {
             std::cmp::Ordering::Less => JointVector::zeros(),
-            std::cmp::Ordering::Equal => (self.target - input.q) / input.dt,
+            std::cmp::Ordering::Equal => (self.target - input.configuration.q()) / input.dt,
             std::cmp::Ordering::Greater => return self.inner.step(input),
         };
         StepOutput { rate, status: StepStatus::exact(), iterations: 0, task_residual: 0.0 }

@@ -102,8 +102,9 @@ pub struct ProjectionSettings {
 pub struct StepInput<'a> {
     /// The chain.
     pub chain: &'a Chain,
-    /// The joint vector now (rad / length unit, padded).
-    pub q: &'a JointVector,
+    /// Frames and Jacobian of `chain` at the joint vector now (its [`Configuration::q`], rad /
+    /// length unit, padded): computed once per step by the caller, who also records from it.
+    pub configuration: &'a Configuration,
     /// The rate commanded in the previous step (zero at the first step).
     pub previous_rate: &'a JointVector,
     /// The seam pose to reach at the end of this step.
@@ -193,24 +194,25 @@ pub struct StepOutput {
 pub trait Controller {
     /// Which controller this is.
     fn kind(&self) -> ControllerKind;
-    /// Computes the rate for one step, kinematics included.
+    /// Computes the rate for one step from the kinematics in `input.configuration` (the task,
+    /// gradient and solve are the controller's).
     fn step(&mut self, input: &StepInput<'_>) -> StepOutput;
 }
 
 /// The kinematics and task of one step, shared by every controller.
-pub(crate) struct StepKinematics {
+pub(crate) struct StepKinematics<'a> {
     /// Frames and Jacobian at `q`.
-    pub configuration: Configuration,
+    pub configuration: &'a Configuration,
     /// The task at `q`.
     pub task: Task,
     /// The task velocity `dX/dt` (padded to 6).
     pub velocity: Vector6<f64>,
 }
 
-impl StepKinematics {
-    pub(crate) fn new(mode: TaskMode, input: &StepInput<'_>) -> Self {
-        let configuration = Configuration::new(input.chain, input.q);
-        let task = Task::new(mode, &configuration, input.desired);
+impl<'a> StepKinematics<'a> {
+    pub(crate) fn new(mode: TaskMode, input: &StepInput<'a>) -> Self {
+        let configuration = input.configuration;
+        let task = Task::new(mode, configuration, input.desired);
         let velocity = task.error / input.dt;
         Self {
             configuration,

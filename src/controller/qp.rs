@@ -247,7 +247,7 @@ impl QpController {
     }
 
     /// Writes this step's values into `A`, `q` and `b` (pattern unchanged).
-    fn fill(&mut self, kinematics: &StepKinematics, gradient: &JointVector, bounds: &RateBounds) {
+    fn fill(&mut self, kinematics: &StepKinematics<'_>, gradient: &JointVector, bounds: &RateBounds) {
         let (n, m) = (self.dof, self.task_dimension);
         let jacobian = &kinematics.task.jacobian;
         for j in 0..n {
@@ -305,8 +305,8 @@ impl QpController {
 
     /// The safe step when the QP fails: `c · J⁺v` with the largest `c ∈ [0, 1]` that keeps it
     /// inside the rate and position bounds (which always contain 0).
-    fn fallback(&self, kinematics: &StepKinematics, input: &StepInput<'_>) -> JointVector {
-        let bounds = self.limits.rate_bounds(input.q, None, input.dt);
+    fn fallback(&self, kinematics: &StepKinematics<'_>, input: &StepInput<'_>) -> JointVector {
+        let bounds = self.limits.rate_bounds(input.configuration.q(), None, input.dt);
         let rate = pseudo_inverse(&kinematics.task.jacobian, self.cutoff) * kinematics.velocity;
         let mut scale: f64 = 1.0;
         for j in 0..self.dof {
@@ -338,7 +338,7 @@ impl Controller for QpController {
             .settings
             .acceleration_limits
             .then_some(input.previous_rate);
-        let bounds = self.limits.rate_bounds(input.q, previous, input.dt);
+        let bounds = self.limits.rate_bounds(input.configuration.q(), previous, input.dt);
         self.fill(&kinematics, &gradient, &bounds);
         let (rate, outcome, iterations) = match self.solve(&bounds) {
             Ok(solved) => solved,
