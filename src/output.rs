@@ -92,3 +92,15 @@ pub fn check_output_dir(dir: &Path) -> Result<()> {
     }
     Ok(())
 }
+
+/// The mapping of a `csv` writer's error to [`Error::Write`] for the output `what` (e.g.
+/// "trajectory CSV"): its I/O error, or the other kind described.
+pub fn csv_write_error(what: &'static str) -> impl Fn(csv::Error) -> Error + Copy {
+    move |error| {
+        let source = match error.into_kind() {
+            csv::ErrorKind::Io(source) => source,
+            other => std::io::Error::other(format!("{other:?}")),
+        };
+        Error::Write { what, source }
+    }
+}

@@ -5,6 +5,7 @@ use std::io::Write;
 
 use crate::controller::{ControllerKind, StepStatus};
 use crate::error::{Error, Result};
+use crate::output::csv_write_error;
 use crate::kinematics::{JointKind, JointVector};
 use crate::robot::Robot;
 
@@ -89,13 +90,7 @@ impl Trajectory {
     /// [`crate::output::write_atomically`] then leaves no file.
     pub fn write_csv(&self, robot: &Robot, out: &mut dyn Write) -> Result<()> {
         let header = Self::csv_header(robot);
-        let csv_error = |e: csv::Error| {
-            let source = match e.into_kind() {
-                csv::ErrorKind::Io(source) => source,
-                other => std::io::Error::other(format!("{other:?}")),
-            };
-            Error::Write { what: "trajectory CSV", source }
-        };
+        let csv_error = csv_write_error("trajectory CSV");
         let mut writer = csv::Writer::from_writer(out);
         writer.write_record(&header).map_err(csv_error)?;
         let n = robot.dof();

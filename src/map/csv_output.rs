@@ -5,6 +5,7 @@ use std::io::Write;
 use super::compute::{ManipulabilityMap, PointOutcome};
 use super::definition::GridAxis;
 use crate::error::{Error, Result};
+use crate::output::csv_write_error;
 use crate::kinematics::JointKind;
 use crate::robot::Robot;
 
@@ -33,13 +34,7 @@ pub fn csv_header(map: &ManipulabilityMap, robot: &Robot) -> Vec<String> {
 /// is an [`Error::NonFinite`] naming the point (its row index) and the column.
 pub fn write_map_csv(map: &ManipulabilityMap, robot: &Robot, out: &mut dyn Write) -> Result<()> {
     let header = csv_header(map, robot);
-    let write_error = |e: csv::Error| {
-        let source = match e.into_kind() {
-            csv::ErrorKind::Io(source) => source,
-            other => std::io::Error::other(format!("{other:?}")),
-        };
-        Error::Write { what: "map CSV", source }
-    };
+    let write_error = csv_write_error("map CSV");
     let mut writer = csv::Writer::from_writer(out);
     writer.write_record(&header).map_err(write_error)?;
     let (horizontal, vertical) = (&map.definition.horizontal, &map.definition.vertical);

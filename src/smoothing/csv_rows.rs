@@ -6,6 +6,7 @@ use std::io::Write;
 
 use super::SmoothedTrajectory;
 use crate::error::{Error, Result};
+use crate::output::csv_write_error;
 use crate::units::LengthUnit;
 
 /// The header of the smoothed CSV for `dof` joints, seam deviation in `unit`.
@@ -17,14 +18,6 @@ pub fn smoothed_csv_header(dof: usize, unit: LengthUnit) -> Vec<String> {
     header.push(format!("seam_deviation_{}", unit.symbol()));
     header.push("path_t_s".to_string());
     header
-}
-
-fn write_error(error: csv::Error) -> Error {
-    let source = match error.into_kind() {
-        csv::ErrorKind::Io(io) => io,
-        other => std::io::Error::other(format!("{other:?}")),
-    };
-    Error::Write { what: "smoothed CSV", source }
 }
 
 /// Writes `trajectory` as CSV to `writer`, one row per sample, with `seam_deviation` (one per
@@ -49,6 +42,7 @@ pub fn write_smoothed_csv<W: Write>(
     }
     let dof = trajectory.dof;
     let mut csv = csv::Writer::from_writer(writer);
+    let write_error = csv_write_error("smoothed CSV");
     csv.write_record(smoothed_csv_header(dof, unit)).map_err(write_error)?;
     let mut row: Vec<String> = Vec::with_capacity(3 * dof + 3);
     for (sample, deviation) in trajectory.samples.iter().zip(seam_deviation) {
