@@ -83,8 +83,9 @@ fn render(problem: &Problem, runs: &[ControllerRun], dir: &Path) -> anyhow::Resu
     for (run, series) in runs.iter().zip(&input.runs) {
         let csvs = run.csv_files(&problem.robot)?;
         let paths: Vec<PathBuf> = csvs.iter().map(|file| dir.join(&file.name)).collect();
-        console.push_str(&run_text(&problem.robot, &series.controller, &RunSummary::of(series, &problem.robot), &paths));
-        console.push_str(&step_text(&run.trajectory));
+        let summary = RunSummary::of(series, &problem.robot);
+        console.push_str(&run_text(&problem.robot, &series.controller, &summary, &paths));
+        console.push_str(&step_text(&run.trajectory, &summary));
         files.extend(csvs);
     }
     files.push(OutputFile { name: "report.md".into(), contents: render_markdown(&input)?.into_bytes() });

@@ -85,7 +85,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         let paths = write_files(&args.out, files)?;
         let summary = RunSummary::of(&RunSeries::from_run(run, &problem.robot), &problem.robot);
         print!("{}", run_text(&problem.robot, run.trajectory.controller.name(), &summary, &paths));
-        print!("{}", step_text(&run.trajectory));
+        print!("{}", step_text(&run.trajectory, &summary));
         if let Some(error) = failure {
             let smoothed = args.out.join(format!("{}_smoothed.csv", run.trajectory.controller));
             remove_stale(&smoothed)?;

@@ -91,58 +91,45 @@ fn step_count(count: usize) -> String {
     if count == 1 { "1 step".to_string() } else { format!("{count} steps") }
 }
 
-/// The lines on how the steps went: how many had each outcome, the first QP fallback and why,
-/// the steps that dropped an acceleration bound, and those whose Jacobian was singular.
-pub fn step_text(trajectory: &Trajectory) -> String {
+/// The lines on how the steps went: how many had each outcome (from `trajectory`), and from
+/// its `summary` the first QP fallback and why, the steps that dropped an acceleration bound,
+/// and those whose Jacobian was singular.
+pub fn step_text(trajectory: &Trajectory, summary: &RunSummary) -> String {
     let mut counts = [("exact", 0), ("solved", 0), ("almost_solved", 0), ("fallback", 0)];
-    let (mut fallbacks, mut first_fallback) = (0, None);
-    let (mut singular, mut first_singular) = (0, None);
-    let (mut relaxed, mut first_relaxed) = (0, None);
-    for record in &trajectory.records {
-        let Some(status) = record.status else { continue };
+    for status in trajectory.records.iter().filter_map(|record| record.status) {
         let index = match status.outcome {
             StepOutcome::Exact => 0,
             StepOutcome::Solved => 1,
             StepOutcome::AlmostSolved => 2,
-            StepOutcome::Fallback(failure) => {
-                fallbacks += 1;
-                first_fallback.get_or_insert((record.step, failure.name()));
-                3
-            }
+            StepOutcome::Fallback(_) => 3,
         };
         counts[index].1 += 1;
-        if status.acceleration_relaxed {
-            relaxed += 1;
-            first_relaxed.get_or_insert(record.step);
-        }
-        if status.singular {
-            singular += 1;
-            first_singular.get_or_insert((record.step, record.sigma_min));
-        }
     }
     let outcomes: Vec<String> =
         counts.iter().filter(|(_, n)| *n > 0).map(|(name, n)| format!("{n} {name}")).collect();
     let mut out = String::new();
     let _ = writeln!(out, "  status          {}", if outcomes.is_empty() { "no steps".to_string() } else { outcomes.join(", ") });
-    if let Some((step, failure)) = first_fallback {
+    let s = summary;
+    if let (Some(step), Some((failure, _))) = (s.fallback_steps.first(), s.fallback_failures.first()) {
         let _ = writeln!(
             out,
             "  QP fallback     {}, first at step {step} ({failure}): the pseudo-inverse step scaled into the rate and position bounds was used",
-            step_count(fallbacks)
+            step_count(s.fallback_steps.len())
         );
     }
-    if let Some(step) = first_relaxed {
+    if let Some(step) = s.acceleration_relaxed_steps.first() {
         let _ = writeln!(
             out,
             "  acceleration    bound dropped at {}, first at step {step}: the rate and position bounds alone could not be met with it",
-            step_count(relaxed)
+            step_count(s.acceleration_relaxed_steps.len())
         );
     }
-    if let Some((step, sigma_min)) = first_singular {
+    if let Some(&step) = s.singular_steps.first() {
+        let sigma_min = trajectory.records[step].sigma_min;
         let _ = writeln!(
             out,
             "  singular        {} with a singular Jacobian (sigma_min <= {SINGULAR_TOLERANCE:e} sigma_max), first at step {step} (sigma_min {sigma_min:.3e}): the lost direction was dropped (pinv, projection) or damped (qp)",
-            step_count(singular)
+            step_count(s.singular_steps.len())
         );
     }
     out
