@@ -91,11 +91,11 @@ fn controllers(c: &mut Criterion) {
     downhand(c);
 }
 
-/// The QP on the flange weld (`problems/downhand/flange.toml`) with and without its
+/// The QP on the flange weld (`problems/downhand_flange.toml`) with and without its
 /// `[downhand]` bound: one step at step 300 of the bounded run (the bound active) and the
 /// whole 1047-step run.
 fn downhand(c: &mut Criterion) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/downhand/flange.toml");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/downhand_flange.toml");
     let with = Problem::from_file(&path).expect("shipped flange problem is valid");
     let mut without = with.clone();
     without.controller.downhand = None;

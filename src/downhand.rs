@@ -98,6 +98,17 @@ pub enum DownhandStep {
     Exceeded,
 }
 
+/// Where a run of torch angles `angle` (rad, one per record) reaches the bound `max_angle`
+/// (rad) and where it leaves it again: the first record within the bound (and
+/// [`HOLD_TOLERANCE`]), and the first record past it from then on. A run holds the bound when
+/// it reaches it and never leaves.
+pub fn reached_and_left(angle: &[f64], max_angle: f64) -> (Option<usize>, Option<usize>) {
+    let within = |a: f64| a <= max_angle + HOLD_TOLERANCE;
+    let reached = angle.iter().position(|&a| within(a));
+    let left = reached.and_then(|first| (first..angle.len()).find(|&k| !within(angle[k])));
+    (reached, left)
+}
+
 impl DownhandStep {
     /// The step from angle `now` to angle `next` (rad) against the bound `max_angle` (rad).
     pub fn of(now: f64, next: f64, max_angle: f64) -> Self {

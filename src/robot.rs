@@ -4,6 +4,16 @@ use crate::error::Result;
 use crate::kinematics::{Chain, Configuration, JointKind, SingularStateCheck, paper_singular_states};
 use crate::units::LengthUnit;
 
+/// A limit counts as exceeded when passed by more than this fraction of its size (at least
+/// of 1): the projection scheme's gain puts a joint exactly on its rate limit, up to round-off.
+pub const LIMIT_TOLERANCE: f64 = 1e-9;
+
+/// What round-off may add to a limit of size `limit` before it counts as exceeded (same unit):
+/// [`LIMIT_TOLERANCE`] of it, at least of 1.
+pub fn limit_allowance(limit: f64) -> f64 {
+    LIMIT_TOLERANCE * limit.abs().max(1.0)
+}
+
 /// Position, rate, acceleration and jerk limits of one joint, in rad (revolute) or length unit
 /// (prismatic) and their time derivatives (per s, s², s³).
 ///

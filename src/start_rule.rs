@@ -21,8 +21,9 @@
 //!
 //! **Ranking** ([`RunRank`], best first): the run follows the seam (a start that is off the
 //! seam or singular, a run that leaves the seam's tracking bounds or stops on a non-finite rate
-//! ranks last); then its [`Standing`] against the problem's run bounds (none yet: a later
-//! `[downhand]` bound ranks a run that breaks it below one that holds it); then the largest
+//! ranks last); then its [`Standing`] against the problem's run bounds (a run that passes a
+//! joint position or rate limit — the projection scheme knows no position limits — or breaks
+//! the `[downhand]` bound ranks below every run that holds them); then the largest
 //! minimum manipulability over the run; then, on equal minima, the smaller smoothed duration
 //! (a run whose smoothing fails ranks after one that smooths); then the candidate order. When
 //! no candidate follows the seam the rule fails, naming the greedy candidate's failure.
@@ -51,7 +52,8 @@ use crate::ik::{
 use crate::kinematics::{Configuration, JointKind, JointVector, Pose};
 use crate::planner::{TrackingLoss, follow_seam, problem_seam, start_fault};
 use crate::problem::{Problem, StartRule};
-use crate::robot::{JointLimits, Robot};
+use crate::downhand::reached_and_left;
+use crate::robot::{JointLimits, Robot, limit_allowance};
 use crate::seam::Seam;
 use crate::smoothing::Smoother;
 use crate::trajectory::Trajectory;
@@ -206,9 +208,10 @@ fn same_start(robot: &Robot, a: &JointVector, b: &JointVector) -> bool {
     })
 }
 
-/// How a run stands against the problem's bounds, worst first. Only the seam's tracking bounds
-/// exist today; a bound a run may break and still be usable (a later downhand bound) ranks the
-/// run [`Standing::BreaksBound`].
+/// How a run stands against the problem's bounds, worst first. Leaving the seam's tracking
+/// bounds is the worst; a bound a run may break and still be drawn (a joint position or rate
+/// limit beyond [`LIMIT_TOLERANCE`](crate::robot::LIMIT_TOLERANCE), a `[downhand]` bound the
+/// run never reaches or leaves after reaching it) ranks the run [`Standing::BreaksBound`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Standing {
     /// The start is refused or the run does not follow the seam.
@@ -267,6 +270,9 @@ impl Eq for RunRank {}
 pub struct RunFigures {
     /// How it stands against the run bounds.
     pub standing: Standing,
+    /// The run bounds it breaks, in words (`position limit: joint 6 `wrist_pitch` up to
+    /// 47.8062 deg past its max (step 264)`), when it breaks any.
+    pub broken_bound: Option<String>,
     /// The minimum manipulability (length³), ...
     pub min_manipulability: f64,
     /// ... its first step ...
@@ -523,6 +529,62 @@ fn smooth_candidates(
     });
 }
 
+/// The run bounds `trajectory` breaks, in words: the worst joint position and rate excesses
+/// (beyond [`LIMIT_TOLERANCE`](crate::robot::LIMIT_TOLERANCE) of the limit, at least of 1),
+/// and a downhand bound the run never reaches or leaves after reaching it (the report's
+/// "held"); `None` when it holds them all.
+fn broken_bound(robot: &Robot, trajectory: &Trajectory) -> Option<String> {
+    // (excess, joint, record index, past the max) of the worst position and rate excesses.
+    let mut worst: [Option<(f64, usize, usize, bool)>; 2] = [None, None];
+    for (index, record) in trajectory.records.iter().enumerate() {
+        for (j, joint) in robot.joints.iter().enumerate() {
+            let limits = joint.limits;
+            let position = (limits.min - record.q[j], record.q[j] - limits.max);
+            let rate = (-limits.velocity - record.rate[j], record.rate[j] - limits.velocity);
+            let passed = if position.0 > position.1 { limits.min } else { limits.max };
+            for (slot, (below, above), limit) in [(0, position, passed), (1, rate, limits.velocity)] {
+                let excess = below.max(above);
+                if excess > limit_allowance(limit) && worst[slot].is_none_or(|(w, ..)| excess > w) {
+                    worst[slot] = Some((excess, j, index, above >= below));
+                }
+            }
+        }
+    }
+    let mut broken = Vec::new();
+    for (slot, what, per) in [(0, "position limit", ""), (1, "rate limit", "/s")] {
+        let Some((excess, j, index, above)) = worst[slot] else { continue };
+        let joint = &robot.joints[j];
+        let (amount, unit) = match joint.kind {
+            JointKind::Revolute => (excess.to_degrees(), "deg"),
+            JointKind::Prismatic => (excess, robot.length_unit.symbol()),
+        };
+        broken.push(format!(
+            "{what}: joint {} `{}` up to {amount:.4} {unit}{per} past its {} (step {})",
+            j + 1,
+            joint.name,
+            if above { "max" } else { "min" },
+            trajectory.records[index].step
+        ));
+    }
+    if let Some(downhand) = &trajectory.downhand {
+        let angles: Vec<f64> = trajectory.records.iter().map(|r| r.gravity_angle.unwrap_or(f64::INFINITY)).collect();
+        let degrees = |k: usize| angles[k].to_degrees();
+        match reached_and_left(&angles, downhand.max_angle) {
+            (None, _) => {
+                let closest = angles.iter().copied().fold(f64::INFINITY, f64::min);
+                broken.push(format!("downhand bound: never reached (closest {:.4} deg)", closest.to_degrees()));
+            }
+            (Some(_), Some(left)) => broken.push(format!(
+                "downhand bound: left at step {} ({:.4} deg from gravity)",
+                trajectory.records[left].step,
+                degrees(left)
+            )),
+            (Some(_), None) => {}
+        }
+    }
+    (!broken.is_empty()).then(|| broken.join("; "))
+}
+
 /// A candidate's run that followed the seam: its figures and its raw joint positions.
 struct PlannedCandidate {
     figures: RunFigures,
@@ -542,8 +604,13 @@ fn run_candidate(
     }
     let mut controller = build_controller(kind, &problem.robot, seam.task(), &problem.controller)?;
     Ok(match follow_seam(&problem.robot, seam, start, controller.as_mut()) {
-        Ok(trajectory) => Ok(PlannedCandidate {
-            figures: figures_of(&trajectory),
+        Ok(mut trajectory) => Ok(PlannedCandidate {
+            figures: {
+                if let Some(downhand) = &problem.controller.downhand {
+                    downhand.annotate(&mut trajectory, &problem.robot.chain);
+                }
+                figures_of(&problem.robot, &trajectory)
+            },
             raw: trajectory.records.iter().map(|record| record.q).collect(),
         }),
         Err(Error::OffSeam(loss)) => Err(CandidateFailure::LeavesSeam(loss)),
@@ -551,7 +618,7 @@ fn run_candidate(
     })
 }
 
-fn figures_of(trajectory: &Trajectory) -> RunFigures {
+fn figures_of(robot: &Robot, trajectory: &Trajectory) -> RunFigures {
     let records = &trajectory.records;
     let mut lowest = &records[0];
     for record in records {
@@ -560,8 +627,10 @@ fn figures_of(trajectory: &Trajectory) -> RunFigures {
         }
     }
     let max = |value: fn(&crate::trajectory::StepRecord) -> f64| records.iter().map(value).fold(0.0, f64::max);
+    let broken_bound = broken_bound(robot, trajectory);
     RunFigures {
-        standing: Standing::Holds,
+        standing: if broken_bound.is_some() { Standing::BreaksBound } else { Standing::Holds },
+        broken_bound,
         min_manipulability: lowest.manipulability,
         min_step: lowest.step,
         min_time: lowest.time,

@@ -54,7 +54,7 @@ fn allocations() -> usize {
 fn controller_steps_do_not_allocate() {
     // The flange weld adds the QP's downhand row (Clarabel only: the active-set solver does
     // not take it).
-    let flange = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/downhand/flange.toml");
+    let flange = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/downhand_flange.toml");
     let problems = [Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM)), Problem::from_file(&flange)];
     for problem in problems.map(|p| p.expect("valid")) {
         controller_steps_of_problem_do_not_allocate(&problem);

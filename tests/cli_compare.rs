@@ -711,7 +711,7 @@ fn the_committed_results_are_what_compare_all_writes_today() {
     dirs.sort();
     assert_eq!(
         dirs,
-        ["arc_rounded_corner", "paper_example1", "paper_example2", "points_file_s_curve", "tight_example1", "ur10e_fillet_weld", "ur10e_flange_weld"],
+        ["arc_rounded_corner", "downhand_flange", "paper_example1", "paper_example2", "points_file_s_curve", "tight_example1", "ur10e_fillet_weld", "ur10e_flange_downhand", "ur10e_flange_weld"],
         "every shipped problem with a seam"
     );
     let regenerate = "regenerate with `cargo run --release -- compare --all problems/ --out results/`";

@@ -140,7 +140,8 @@ fn check_problem(name: &str) {
         }
         assert!(largest < 2e-3, "{what}: the smoothed tool path stays within {largest} in of the seam");
         // The summary line names the same largest deviation.
-        let block = stdout.split(&format!("{controller}: ")).nth(1).unwrap();
+        // The last "<controller>: " opens its summary (a best_run start prints its choice first).
+        let block = stdout.rsplit(&format!("{controller}: ")).next().unwrap();
         let line = block.lines().find(|l| l.trim_start().starts_with("deviation")).unwrap();
         let printed: f64 = line.split_whitespace().nth(3).unwrap().parse().unwrap();
         assert!((printed - largest).abs() <= 5e-4 * largest, "{what}: summary {printed} vs {largest}");

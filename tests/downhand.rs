@@ -2,7 +2,7 @@
 //!
 //! The gradient is checked against central differences of the angle itself; the bound against
 //! the angles the planner's forward kinematics gives along whole runs of the shipped flange
-//! weld (`problems/downhand/flange.toml`), for both tasks, and against a positioner that cannot
+//! weld (`problems/downhand_flange.toml`), for both tasks, and against a positioner that cannot
 //! tilt far enough.
 
 mod common;
@@ -18,7 +18,7 @@ use rp_planner::trajectory::Trajectory;
 use rp_planner::{Problem, plan};
 
 fn flange_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/downhand/flange.toml")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/downhand_flange.toml")
 }
 
 /// The flange problem with `edit` applied to its text (read from beside the shipped file).
@@ -132,11 +132,11 @@ fn without_the_section_qp_follows_manipulability_off_the_bound() {
 fn a_positioner_that_cannot_tilt_far_enough_is_reported_per_step() {
     // The tilt's limits of ±10° keep the torch at least 20° off gravity on this seam.
     let dir = tempfile::tempdir().expect("temp dir");
-    let robot_text = std::fs::read_to_string(flange_path().parent().unwrap().join("../rhino_xr3_positioner.toml"))
+    let robot_text = std::fs::read_to_string(flange_path().parent().unwrap().join("rhino_xr3_positioner.toml"))
         .expect("robot")
         .replace("min = -135.0, max = 135.0", "min = -10.0, max = 10.0");
     std::fs::write(dir.path().join("robot.toml"), robot_text).expect("write");
-    let text = std::fs::read_to_string(flange_path()).expect("shipped").replace("../rhino_xr3_positioner.toml", "robot.toml");
+    let text = std::fs::read_to_string(flange_path()).expect("shipped").replace("\"rhino_xr3_positioner.toml\"", "\"robot.toml\"");
     let path = dir.path().join("flange_stiff.toml");
     std::fs::write(&path, text).expect("write");
     let problem = Problem::from_file(&path).expect("valid");
@@ -161,7 +161,7 @@ fn the_downhand_map_finds_the_best_tilt_a_fine_scan_finds() {
     use rp_planner::ik::ClosedForm;
     use rp_planner::map::compute_downhand_map;
     use rp_planner::problem::MapProblem;
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/downhand/maps/flange_reach.toml");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/maps/downhand_flange_reach.toml");
     let mut problem = MapProblem::from_file(&path).expect("valid");
     // A coarse grid keeps the test short; the points are the file's own section.
     problem.map.horizontal.points = 5;

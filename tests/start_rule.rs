@@ -19,9 +19,11 @@ const EXAMPLE2: &str = "paper_example2.toml";
 
 /// A shipped problem with its `[start]` replaced by `start`.
 fn shipped_with_start(file: &str, start: &str) -> Problem {
-    let text = builtin_file(file).expect("shipped");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(file);
+    let text = std::fs::read_to_string(path).expect("shipped");
     let begin = text.find("[start]").expect("[start]");
-    let end = begin + text[begin..].find("\n[seam]").expect("[seam] after [start]");
+    // To the next section: `[start]`'s own lines only.
+    let end = begin + 1 + text[begin + 1..].find("\n[").expect("a section after [start]");
     let text = format!("{}[start]\n{start}\n{}", &text[..begin], &text[end..]);
     Problem::from_text(&text, Origin::Builtin("test.toml")).expect("valid problem")
 }
@@ -129,8 +131,43 @@ fn family_candidates_reach_the_pose_and_include_the_refined_greedy_start() {
 /// The selection's figures against independent runs, each from one candidate as an explicit
 /// start through the ordinary planner.
 #[track_caller]
+/// Whether `trajectory` passes a joint position or rate limit by more than 1e-9 of it (at
+/// least of 1), or never brings the torch within the downhand bound (+0.01°), or lets it out
+/// again after that: checked here record by record from the robot's limits and the recorded
+/// gravity angles.
+fn breaks_a_bound(robot: &Robot, trajectory: &Trajectory) -> bool {
+    let past = |value: f64, limit: f64, above: bool| {
+        let excess = if above { value - limit } else { limit - value };
+        excess > 1e-9 * limit.abs().max(1.0)
+    };
+    if let Some(downhand) = &trajectory.downhand {
+        let within: Vec<bool> = trajectory
+            .records
+            .iter()
+            .map(|r| r.gravity_angle.expect("an angle per record") <= downhand.max_angle + 0.01f64.to_radians())
+            .collect();
+        match within.iter().position(|&w| w) {
+            None => return true,
+            Some(first) if within[first..].contains(&false) => return true,
+            Some(_) => {}
+        }
+    }
+    trajectory.records.iter().any(|record| {
+        robot.joints.iter().enumerate().any(|(j, joint)| {
+                let l = joint.limits;
+                past(record.q[j], l.min, false)
+                    || past(record.q[j], l.max, true)
+                    || past(record.rate[j], -l.velocity, false)
+                    || past(record.rate[j], l.velocity, true)
+            })
+    })
+}
+
+/// Replans every candidate independently and checks the selection's figures and standing, and
+/// that the chosen start is the best: the largest min w among the runs that hold every bound
+/// (among all that follow the seam when none holds).
 fn assert_choice_is_best(problem: &Problem, selection: &StartSelection) {
-    let mut best: Option<(f64, usize)> = None;
+    let mut best: Option<(bool, f64, usize)> = None;
     for (i, run) in selection.candidates.iter().enumerate() {
         let mut fixed = problem.clone();
         fixed.start = Some(StartRule::Joints(run.candidate.q));
@@ -138,15 +175,18 @@ fn assert_choice_is_best(problem: &Problem, selection: &StartSelection) {
             (Ok(trajectory), Ok(figures)) => {
                 let (w, step) = min_w(&trajectory);
                 assert_eq!((w, step), (figures.min_manipulability, figures.min_step), "{}", run.candidate.label);
-                if best.is_none_or(|(b, _)| w > b) {
-                    best = Some((w, i));
+                let holds = !breaks_a_bound(&problem.robot, &trajectory);
+                assert_eq!(figures.standing == Standing::Holds, holds, "{}: {figures:?}", run.candidate.label);
+                assert_eq!(figures.broken_bound.is_none(), holds, "{}", run.candidate.label);
+                if best.is_none_or(|(h, b, _)| (holds, w) > (h, b)) {
+                    best = Some((holds, w, i));
                 }
             }
             (Err(_), Err(_)) => {}
             (planned, outcome) => panic!("{}: planner {:?} vs selection {outcome:?}", run.candidate.label, planned.map(|_| ())),
         }
     }
-    let (w, i) = best.expect("some candidate follows the seam");
+    let (_, w, i) = best.expect("some candidate follows the seam");
     assert_eq!(selection.chosen, i, "chosen {} (w {w})", selection.candidates[selection.chosen].candidate.label);
 }
 
@@ -168,6 +208,54 @@ fn example2_chooses_the_run_with_the_largest_min_w_for_every_controller() {
         let gain = selection.gain_over_greedy().expect("the greedy start follows the seam");
         assert!(gain >= 0.0);
         assert_eq!(min_w(&chosen).0 - greedy, gain, "{kind}");
+    }
+}
+
+#[test]
+fn example2_ships_best_run_and_qp_gains_over_the_greedy_start() {
+    // The shipped file's rule is the same as the test's.
+    let shipped = Problem::from_text(builtin_file(EXAMPLE2).expect("shipped"), Origin::Builtin(EXAMPLE2)).expect("valid");
+    assert_eq!(shipped.start, example2("best_run").start);
+    let selection = select_start(&shipped, ControllerKind::Qp, CandidateSmoothing::TiesOnly).expect("selection");
+    let chosen = selection.chosen_run().outcome.as_ref().expect("follows the seam");
+    assert!(chosen.min_manipulability >= 915.0, "{chosen:?}");
+    assert_ne!(selection.chosen, selection.greedy);
+    assert!(selection.gain_over_greedy().expect("greedy follows") > 10.0);
+}
+
+#[test]
+fn projection_runs_that_pass_a_position_limit_rank_below_those_that_hold() {
+    // The projection scheme knows no position limits: from example 2's second branch its run
+    // has the larger min w (915.8 against 901.5) but passes the wrist's limit.
+    let problem = example2("best_run");
+    let selection = select_start(&problem, ControllerKind::Projection, CandidateSmoothing::TiesOnly).expect("selection");
+    assert_choice_is_best(&problem, &selection);
+    let figures: Vec<_> = selection.candidates.iter().filter_map(|run| run.outcome.as_ref().ok()).collect();
+    let breaking: Vec<_> = figures.iter().filter(|f| f.standing == Standing::BreaksBound).collect();
+    assert!(!breaking.is_empty());
+    assert!(breaking.iter().all(|f| f.broken_bound.as_ref().is_some_and(|b| b.starts_with("position limit: joint "))));
+    let chosen = selection.chosen_run().outcome.as_ref().expect("follows");
+    assert_eq!(chosen.standing, Standing::Holds);
+    assert!(breaking.iter().any(|f| f.min_manipulability > chosen.min_manipulability));
+}
+
+#[test]
+fn downhand_runs_that_break_the_bound_rank_below_those_that_hold_it() {
+    let problem = shipped_with_start("downhand_flange.toml", "tilt = 0.0\nchoose = \"best_run\"");
+    for kind in [ControllerKind::Qp, ControllerKind::Pinv] {
+        let selection = select_start(&problem, kind, CandidateSmoothing::TiesOnly).expect("selection");
+        assert_choice_is_best(&problem, &selection);
+        let standings: Vec<Standing> = selection
+            .candidates
+            .iter()
+            .filter_map(|run| run.outcome.as_ref().ok().map(|f| f.standing))
+            .collect();
+        eprintln!("{kind}: {standings:?}");
+        match kind {
+            // The QP holds the bound from some start; pinv keeps the tilt at 0, 30° off gravity.
+            ControllerKind::Qp => assert_eq!(selection.chosen_run().rank().standing, Standing::Holds),
+            _ => assert!(standings.iter().all(|&s| s == Standing::BreaksBound), "{standings:?}"),
+        }
     }
 }
 
@@ -251,8 +339,9 @@ fn binary(args: &[&str]) -> std::process::Output {
 }
 
 fn example2_best_run_file(dir: &Path) -> String {
-    let text = builtin_file(EXAMPLE2).expect("shipped").replace("choose = \"max_manipulability\"", "choose = \"best_run\"");
-    for (name, contents) in [(EXAMPLE2, text.as_str()), ("rhino_xr3_positioner.toml", builtin_file("rhino_xr3_positioner.toml").expect("shipped"))] {
+    let text = builtin_file(EXAMPLE2).expect("shipped");
+    assert!(text.contains("choose = \"best_run\""), "the shipped example 2 starts by best_run");
+    for (name, contents) in [(EXAMPLE2, text), ("rhino_xr3_positioner.toml", builtin_file("rhino_xr3_positioner.toml").expect("shipped"))] {
         std::fs::write(dir.join(name), contents).expect("write");
     }
     dir.join(EXAMPLE2).display().to_string()

@@ -284,21 +284,28 @@ fn to_text(robot: &Robot, report: &IkReport) -> String {
     if report.rejected > 0 {
         let _ = writeln!(out, "rejected   {} branches failed the forward-kinematics check", report.rejected);
     }
-    let names: Vec<String> = robot.joints.iter().map(|j| format!("{:>10.10}", j.name)).collect();
-    let _ = writeln!(out, "{:<24} {} {:>12} {:>12}  limits", "branch", names.join(" "), "w", "sigma_min");
+    // Each joint column as wide as its whole name (at least 10), values right-aligned under it.
+    let widths: Vec<usize> = robot.joints.iter().map(|j| j.name.chars().count().max(10)).collect();
+    let branch_width = report.solutions.iter().map(|s| s.branch.chars().count()).max().unwrap_or(0).max(24);
+    let names: Vec<String> = robot.joints.iter().zip(&widths).map(|(j, &w)| format!("{:>w$}", j.name)).collect();
+    let _ = writeln!(out, "{:<branch_width$} {} {:>12} {:>12}  limits", "branch", names.join(" "), "w", "sigma_min");
     for solution in &report.solutions {
         let values: Vec<String> = solution
             .q_rad
             .iter()
             .zip(&robot.joints)
-            .map(|(q, joint)| match joint.kind {
-                JointKind::Revolute => format!("{:>10.4}", q.to_degrees()),
-                JointKind::Prismatic => format!("{q:>10.4}"),
+            .zip(&widths)
+            .map(|((&q, joint), &w)| {
+                let value = match joint.kind {
+                    JointKind::Revolute => q.to_degrees(),
+                    JointKind::Prismatic => q,
+                };
+                format!("{:>w$.4}", without_negative_zero(value, 4))
             })
             .collect();
         let _ = writeln!(
             out,
-            "{:<24} {} {:>12.6} {:>12.6e}  {}",
+            "{:<branch_width$} {} {:>12.6} {:>12.6e}  {}",
             solution.branch,
             values.join(" "),
             solution.manipulability,
@@ -308,4 +315,9 @@ fn to_text(robot: &Robot, report: &IkReport) -> String {
     }
     let _ = writeln!(out, "(joint values in deg, prismatic in {unit}; w in {unit}^3)");
     out
+}
+
+/// `value`, or +0 when it would print as `-0.000…` with `decimals` decimals.
+fn without_negative_zero(value: f64, decimals: i32) -> f64 {
+    if value < 0.0 && value > -0.5 * 10f64.powi(-decimals) { 0.0 } else { value }
 }

@@ -1,7 +1,8 @@
 //! The `[limits]` section: overrides of the robot's rate limits, applied to every joint.
 //!
-//! The paper's examples limit every joint to 0.25 rad/s while the robot file keeps its own
-//! figures; this section lets a problem say so without a copy of the robot.
+//! The shipped paper examples limit every joint to 0.25 rad/s (this project's choice, like
+//! their 0.5 in/s and dt = 0.04 s: the paper gives no rate limit) while the robot file keeps
+//! its own figures; this section lets a problem say so without a copy of the robot.
 
 use serde::Deserialize;
 

@@ -48,12 +48,10 @@ impl DownhandSummary {
     pub fn of(series: &DownhandSeries) -> Self {
         let angle = &series.angle;
         let bound = series.max_angle;
-        let within = |a: f64| a <= bound + HOLD_TOLERANCE;
-        let reached_step = angle.iter().position(|&a| within(a));
+        let (reached_step, left_step) = crate::downhand::reached_and_left(angle, bound);
         let worst_after_reaching = reached_step.map(|first| {
             (first..angle.len()).fold((first, angle[first]), |worst, k| if angle[k] > worst.1 { (k, angle[k]) } else { worst })
         });
-        let left_step = reached_step.and_then(|first| (first..angle.len()).find(|&k| !within(angle[k])));
         let classified: Vec<DownhandStep> =
             angle.windows(2).map(|pair| DownhandStep::of(pair[0], pair[1], bound)).collect();
         let min_angle = angle.iter().copied().enumerate().fold((0, f64::INFINITY), |m, (k, a)| if a < m.1 { (k, a) } else { m });

@@ -9,7 +9,7 @@ use super::format::{figure, time};
 use super::markdown::escape;
 use super::svg;
 use crate::robot::Robot;
-use crate::start_rule::{CandidateRun, StartSelection};
+use crate::start_rule::{CandidateRun, Standing, StartSelection};
 
 /// The lines `run` prints for one controller's selection: why the chosen start was chosen,
 /// then one line per candidate (branch, start w, min w of the run or why it failed).
@@ -27,8 +27,10 @@ pub fn starts_text(robot: &Robot, selection: &StartSelection) -> String {
     for (i, run) in selection.candidates.iter().enumerate() {
         let outcome = match &run.outcome {
             Ok(figures) => format!(
-                "run min w {:.4} {unit}^3 at step {}",
-                figures.min_manipulability, figures.min_step
+                "run min w {:.4} {unit}^3 at step {}{}",
+                figures.min_manipulability,
+                figures.min_step,
+                figures.broken_bound.as_ref().map_or_else(String::new, |broken| format!("; breaks {broken}"))
             ),
             Err(failure) => format!("failed: {}", failure.short()),
         };
@@ -52,9 +54,17 @@ fn why_chosen(robot: &Robot, selection: &StartSelection) -> String {
     let unit = robot.length_unit.symbol();
     let chosen = selection.chosen_run();
     let followers = selection.candidates.iter().filter(|run| run.outcome.is_ok()).count();
+    let holders = selection.candidates.iter().filter(|run| run.rank().standing == Standing::Holds).count();
     let min_w = chosen.outcome.as_ref().map_or(f64::NAN, |f| f.min_manipulability);
+    let among = if holders == followers {
+        format!("the {followers} that follow the seam")
+    } else if holders > 0 {
+        format!("the {holders} of {followers} following the seam that hold every limit and bound")
+    } else {
+        format!("the {followers} that follow the seam, all of which break a limit or bound")
+    };
     let mut why = format!(
-        "{}, whose run has the largest min w ({min_w:.4} {unit}^3) of the {followers} that follow the seam",
+        "{}, whose run has the largest min w ({min_w:.4} {unit}^3) of {among}",
         chosen.candidate.label
     );
     if selection.chosen == selection.greedy {
@@ -98,7 +108,7 @@ impl StartsTable {
         let first = selections.first()?;
         let unit = robot.length_unit.symbol();
         let introduction = format!(
-            "The start rule is `best_run`: the seam is planned from each of the {} candidate starts with each controller, and the start whose run follows the seam with the largest min w is kept (ties: the shorter smoothed duration). The first candidate is the greedy `max_manipulability` start.",
+            "The start rule is `best_run`: the seam is planned from each of the {} candidate starts with each controller, and the start whose run follows the seam with the largest min w is kept, runs that pass a joint limit or break the downhand bound ranking below those that hold them (ties: the shorter smoothed duration). The first candidate is the greedy `max_manipulability` start.",
             first.candidates.len()
         );
         let headings = [
@@ -119,7 +129,13 @@ impl StartsTable {
                 let mut cells = vec![candidate.label.clone(), figure(candidate.manipulability), selection.controller.to_string()];
                 cells.extend(row_figures(run));
                 let chosen = i == selection.chosen;
-                cells.push(if chosen { "chosen".to_string() } else { String::new() });
+                let broken = run.outcome.as_ref().ok().and_then(|f| f.broken_bound.as_ref());
+                cells.push(match (chosen, broken) {
+                    (true, None) => "chosen".to_string(),
+                    (true, Some(broken)) => format!("chosen; breaks {broken}"),
+                    (false, Some(broken)) => format!("breaks {broken}"),
+                    (false, None) => String::new(),
+                });
                 rows.push((cells, chosen));
             }
         }

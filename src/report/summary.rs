@@ -5,9 +5,8 @@ use super::RunSeries;
 use crate::robot::Robot;
 use crate::smoothing::SmoothingMethod;
 
-/// A limit counts as exceeded when passed by more than this fraction of its size (at least
-/// of 1): the projection scheme's gain puts a joint exactly on its rate limit, up to round-off.
-pub const LIMIT_TOLERANCE: f64 = 1e-9;
+pub use crate::robot::LIMIT_TOLERANCE;
+use crate::robot::limit_allowance as allowance;
 
 /// Which side of a joint's range a violation is on (for rates: positive or negative).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -204,10 +203,6 @@ fn argmin(values: &[f64]) -> (usize, f64) {
 
 fn largest(values: &[f64]) -> f64 {
     values.iter().copied().fold(0.0, f64::max)
-}
-
-fn allowance(limit: f64) -> f64 {
-    LIMIT_TOLERANCE * limit.abs().max(1.0)
 }
 
 impl RunSummary {
