@@ -31,7 +31,6 @@ use rp_planner::controller::{
     Controller, ControllerKind, ControllerSettings, QpSolverKind, StepInput, build_controller,
 };
 use rp_planner::kinematics::{Configuration, JointVector};
-use rp_planner::planner::seam_and_start;
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 use rp_planner::{Problem, plan};
 use std::hint::black_box;
@@ -39,7 +38,8 @@ use std::hint::black_box;
 fn controllers(c: &mut Criterion) {
     let problem =
         Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM)).expect("built-in problem is valid");
-    let (seam, start) = seam_and_start(&problem).expect("example 1 has a seam and a start");
+    let run_problem = problem.run_problem().expect("example 1 has a seam and a start");
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     let desired = seam.desired_pose(1);
     let chain = &problem.robot.chain;
     // A step in motion, as every step of a run but the first: the previous rate is the QP's
@@ -99,7 +99,8 @@ fn downhand(c: &mut Criterion) {
     let with = Problem::from_file(&path).expect("shipped flange problem is valid");
     let mut without = with.clone();
     without.controller.downhand = None;
-    let (seam, _) = seam_and_start(&with).expect("flange has a seam and a start");
+    let with_run = with.run_problem().expect("flange has a seam and a start");
+    let seam = &with_run.seam;
     let q = plan(&with, ControllerKind::Qp).expect("flange runs").records[300].q;
     let desired = seam.desired_pose(301);
     let previous_rate = JointVector::zeros();

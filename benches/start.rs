@@ -20,7 +20,8 @@ use std::path::Path;
 use criterion::Criterion;
 use rp_planner::controller::ControllerKind;
 use rp_planner::start_rule::{CandidateSmoothing, select_start};
-use rp_planner::{Origin, Problem, plan};
+use rp_planner::pipeline::{RunOptions, run_controller};
+use rp_planner::{Origin, Problem};
 
 /// Example 2 with its start rule switched to `best_run`.
 fn example2_best_run() -> Problem {
@@ -31,7 +32,7 @@ fn example2_best_run() -> Problem {
 }
 
 fn start(c: &mut Criterion) {
-    let problem = example2_best_run();
+    let problem = example2_best_run().run_problem().expect("a run problem");
     let mut group = c.benchmark_group("best_run_example2");
     group.sample_size(10);
     for kind in ControllerKind::ALL {
@@ -48,7 +49,9 @@ fn start(c: &mut Criterion) {
     group.sample_size(10);
     for kind in ControllerKind::ALL {
         let fixed = select_start(&problem, kind, CandidateSmoothing::TiesOnly).expect("selects").fixed_problem(&problem);
-        group.bench_function(kind.name(), |b| b.iter(|| plan(black_box(&fixed), kind).expect("plans")));
+        group.bench_function(kind.name(), |b| {
+            b.iter(|| run_controller(black_box(&fixed), kind, RunOptions::RAW, &mut |_| {}).expect("plans"))
+        });
     }
     group.finish();
 }

@@ -39,7 +39,6 @@
 use nalgebra::Vector3;
 
 use crate::kinematics::{Chain, Configuration, Frames, JointVector, forward_kinematics};
-use crate::trajectory::Trajectory;
 
 /// Linear cost of the bound's slack `σ` (s/rad): large against the manipulability ascent and
 /// the damping, small against the tracking weight (see the module docs).
@@ -181,18 +180,6 @@ impl Downhand {
             bound: (self.max_angle - angle) / dt,
             pull: cosine_gradient * -self.weight,
         }
-    }
-
-    /// Sets every record's `gravity_angle` (at its `q_k`) and every step's `downhand`
-    /// classification, and the trajectory's `downhand`, for a trajectory of `chain`.
-    pub fn annotate(&self, trajectory: &mut Trajectory, chain: &Chain) {
-        let angles: Vec<f64> = trajectory.records.iter().map(|r| self.angle_at(chain, &r.q)).collect();
-        let steps = angles.len();
-        for (k, record) in trajectory.records.iter_mut().enumerate() {
-            record.gravity_angle = Some(angles[k]);
-            record.downhand = (k + 1 < steps).then(|| DownhandStep::of(angles[k], angles[k + 1], self.max_angle));
-        }
-        trajectory.downhand = Some(*self);
     }
 }
 

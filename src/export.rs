@@ -21,7 +21,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::kinematics::JointKind;
 use crate::output::OutputFile;
-use crate::pipeline::ControllerRun;
+use crate::trajectory::ControllerRun;
 use crate::robot::Robot;
 use crate::smoothing::SmoothedTrajectory;
 

@@ -4,11 +4,82 @@
 //! redundant serial chain whose reference frame is on the positioner table (after
 //! "Analysis of Singularity and Redundancy Control for Robot-Positioner System").
 //!
-//! The data flows one way:
+//! ## In ten lines
+//!
+//! Plan the paper's example 1 with the QP, smooth it, and read the result:
+//!
+//! ```
+//! use rp_planner::pipeline::{RunOptions, run_controller};
+//! use rp_planner::{ControllerKind, Origin, Problem};
+//!
+//! let problem = Problem::load(Origin::Builtin("paper_example1.toml"))?.run_problem()?;
+//! let outcome = run_controller(&problem, ControllerKind::Qp, RunOptions::SMOOTHED, &mut |_| {})?;
+//! assert!(outcome.error.is_none(), "the QP follows the seam");
+//! let records = &outcome.run.trajectory.records;
+//! let min_w = records.iter().map(|r| r.manipulability).fold(f64::INFINITY, f64::min);
+//! assert!(min_w > 495.0); // in³: the paper's metric, at least the projection scheme's 495.13
+//! let smoothed = outcome.run.smoothed.expect("smoothed");
+//! assert!(smoothed.metrics.added_duration < 2.0); // s added to the 16 s line by the jerk limits
+//! # Ok::<(), rp_planner::Error>(())
+//! ```
+//!
+//! Your own seam is a problem file (or its text): the robot, a `[start]` and a `[seam]`.
+//!
+//! ```
+//! use rp_planner::{Origin, Problem, plan, ControllerKind};
+//!
+//! let text = r#"
+//!     robot_file = "rhino_xr3_positioner.toml"
+//!     [start]
+//!     tilt = -45.0
+//!     choose = "max_manipulability"
+//!     [seam]
+//!     points = [[4.0, 4.0, 2.0, 0.0, -45.0, 0.0], [4.0, 0.0, 2.0, 0.0, -45.0, 0.0]]
+//!     speed = 0.5
+//!     dt = 0.04
+//! "#;
+//! let problem = Problem::from_text(text, Origin::Builtin("my_seam.toml"))?;
+//! let trajectory = plan(&problem, ControllerKind::Projection)?;
+//! assert_eq!(trajectory.records.len(), 201); // 4 in at 0.5 in/s: 200 steps of 0.04 s, and the end
+//! let mut csv = Vec::new();
+//! trajectory.write_csv(&problem.robot, &mut csv)?;
+//! assert!(String::from_utf8(csv).unwrap().starts_with("step,t_s,q1_rad"));
+//! # Ok::<(), rp_planner::Error>(())
+//! ```
+//!
+//! And the kinematics alone, at any `q`:
+//!
+//! ```
+//! use rp_planner::{Configuration, Problem};
+//!
+//! let robot = Problem::builtin_default()?.robot;
+//! let q = [2.959956816, 0.0, -0.496848139, -1.859838490, -3.019204306, 1.737450142, 0.678483977];
+//! let configuration = robot.configuration(&q)?; // rad
+//! let tool = configuration.tool_pose().position; // in, in the table frame
+//! assert!((tool - nalgebra::Vector3::new(4.0, 4.0, 2.0)).norm() < 1e-3); // example 1's start
+//! assert!((configuration.manipulability() - 649.26).abs() < 0.01); // w = sqrt(det(J Jᵀ)), in³
+//! # Ok::<(), rp_planner::Error>(())
+//! ```
+//!
+//! ## The data flow, one way
 //!
 //! ```text
-//! problem file (TOML) ─► Problem (validated) ─► kinematics of the chain at q
+//! problem file (TOML) ─► problem::Problem ─► run_problem::RunProblem   (validated once: robot, seam, start, settings)
+//!                                               │
+//!          start_rule (best_run: a run per candidate start) ─┤
+//!                                               ▼
+//!   pipeline::run_controller ─► planner::follow_seam: for k in 0..N: Controller::step(q_k, seam pose k+1)
+//!                                               │          (global::plan_global plans the whole seam first)
+//!                                               ▼
+//!                         trajectory::Trajectory (raw, one record per step) ─► smoothing (Ruckig) ─► trajectory::ControllerRun
+//!                                               ▼
+//!                         CSV (trajectory, smoothing), ROS JSON (export), report.md / report.html (report)
 //! ```
+//!
+//! Below them all: `error` (the error enum and its plain-data payloads), `units`,
+//! `kinematics`, `robot`, `seam`, `task`, `limits`, `ik`, `downhand`, `controller`; beside
+//! the run path: `map` (manipulability maps), `global` (the best possible run), `svg` (drawing).
+//! No module imports one above it.
 //!
 //! ## Units
 //! Inside the library angles are in rad and lengths in the robot's declared length unit
@@ -92,6 +163,7 @@ pub mod planner;
 pub mod problem;
 pub mod report;
 pub mod robot;
+pub mod run_problem;
 pub mod seam;
 pub mod task;
 pub mod smoothing;
@@ -107,6 +179,7 @@ pub use robot::{Joint, JointLimits, Robot};
 pub use smoothing::{SmoothedTrajectory, Smoother, SmootherSettings};
 pub use units::LengthUnit;
 pub use controller::{Controller, ControllerKind, ControllerSettings};
-pub use planner::plan;
+pub use pipeline::plan;
+pub use run_problem::RunProblem;
 pub use seam::{Seam, TaskMode};
 pub use trajectory::Trajectory;

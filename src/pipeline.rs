@@ -1,193 +1,142 @@
-//! The whole data flow for one controller: problem → planner → raw trajectory → smoother →
-//! smoothing metrics. `run` and `compare` both go through here, so that what they write is
-//! computed the same way.
+//! The whole data flow for one controller: run problem → start → planner → raw trajectory →
+//! smoother → smoothing metrics, behind one entry point, [`run_controller`]. `run`, `compare`
+//! and the library's [`plan`] all go through here, so that what they write is computed the
+//! same way.
 
-use crate::controller::ControllerKind;
+use std::borrow::Cow;
+
+use crate::controller::{ControllerKind, build_controller};
 use crate::error::{Error, Result, RunFailure};
 use crate::kinematics::JointVector;
-use crate::output::OutputFile;
-use crate::planner::{in_run, plan_to_failure, plan_with_progress};
+use crate::planner::follow_seam;
 use crate::problem::Problem;
-use crate::robot::{JointLimits, Robot};
-use crate::smoothing::{SmoothedTrajectory, Smoother, SmoothingMetrics, smoothing_metrics, write_smoothed_csv};
-use crate::trajectory::Trajectory;
+use crate::robot::JointLimits;
+use crate::run_problem::RunProblem;
+use crate::smoothing::{Smoother, smoothing_metrics};
+use crate::start_rule::{CandidateSmoothing, StartSelection, select_start};
+use crate::trajectory::{ControllerRun, SmoothedRun, Trajectory};
 
-/// A smoothed trajectory and what smoothing cost.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SmoothedRun {
-    /// The jerk-limited trajectory, from rest to rest.
-    pub trajectory: SmoothedTrajectory,
-    /// Its deviation from the seam and from the raw path, added duration and limit usage.
-    pub metrics: SmoothingMetrics,
-}
-
-/// One controller's raw trajectory and, unless smoothing was skipped, its smoothed version.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ControllerRun {
-    /// The per-step raw trajectory (up to the failing step when the run failed).
-    pub trajectory: Trajectory,
-    /// The smoothed trajectory, when smoothing was asked for (never for a failed run).
-    pub smoothed: Option<SmoothedRun>,
-    /// How the run failed part-way, for a run kept by [`run_controller_to_failure`].
-    pub failure: Option<RunFailure>,
-}
-
-/// What became of smoothing a raw trajectory.
-#[derive(Debug)]
-pub enum SmoothingOutcome {
-    /// Smoothing was not asked for.
-    Skipped,
-    /// The smoothed trajectory and its metrics.
-    Smoothed(SmoothedRun),
-    /// Smoothing failed; the error names the file, the controller and the sample.
-    Failed(Error),
-}
-
-/// One controller's raw trajectory and what became of smoothing it: a smoothing failure does
-/// not discard the raw trajectory, which is valid on its own.
-#[derive(Debug)]
-pub struct PlannedRun {
-    /// The per-step raw trajectory.
-    pub trajectory: Trajectory,
-    /// The smoothing outcome.
-    pub smoothing: SmoothingOutcome,
-}
-
-impl PlannedRun {
-    /// The run as far as it got, and the smoothing failure if there was one.
-    pub fn into_run(self) -> (ControllerRun, Option<Error>) {
-        let (smoothed, failure) = match self.smoothing {
-            SmoothingOutcome::Skipped => (None, None),
-            SmoothingOutcome::Smoothed(smoothed) => (Some(smoothed), None),
-            SmoothingOutcome::Failed(error) => (None, Some(error)),
-        };
-        (ControllerRun { trajectory: self.trajectory, smoothed, failure: None }, failure)
-    }
-}
-
-/// Plans `problem` with controller `kind` and, when `smooth` is set, smooths the result with
-/// the problem's `[smoothing]` settings; fails only when planning fails.
-pub fn plan_and_smooth(problem: &Problem, kind: ControllerKind, smooth: bool) -> Result<PlannedRun> {
-    plan_and_smooth_with_progress(problem, kind, smooth, &mut |_| {})
-}
-
-/// What a long pipeline run is doing, for a progress display.
+/// What a run is doing, for a progress display.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
+    /// A `best_run` start is being chosen: the seam is planned from every candidate.
+    ChoosingStart,
     /// Control step `k` (of `0..=` the seam's step count) has been recorded.
     Step(usize),
     /// Planning is done and smoothing has begun.
     Smoothing,
 }
 
-/// [`plan_and_smooth`], reporting each [`Stage`] to `on_stage` as it is reached.
-pub fn plan_and_smooth_with_progress(
-    problem: &Problem,
+/// How [`run_controller`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunOptions {
+    /// Smooth the raw trajectory (with the problem's `[smoothing]` settings).
+    pub smooth: bool,
+    /// Which candidates of a `best_run` start to smooth: the ties (all the choice needs) or
+    /// every one (for a table of the alternatives).
+    pub candidates: CandidateSmoothing,
+}
+
+impl RunOptions {
+    /// Smoothed, a `best_run` start smoothing only its ties: what `run` does.
+    pub const SMOOTHED: Self = Self { smooth: true, candidates: CandidateSmoothing::TiesOnly };
+    /// Raw only.
+    pub const RAW: Self = Self { smooth: false, candidates: CandidateSmoothing::TiesOnly };
+}
+
+/// One controller's run of a problem.
+#[derive(Debug)]
+pub struct RunOutcome {
+    /// The raw trajectory (cut at the failing step when the run failed), smoothed unless
+    /// smoothing was skipped or failed.
+    pub run: ControllerRun,
+    /// For a `best_run` start: every candidate's run and the choice.
+    pub selection: Option<StartSelection>,
+    /// Why the run failed, if it did: part-way along the seam ([`ControllerRun::failure`] says
+    /// where; nothing smoothed), or while smoothing (the raw trajectory is complete). Names the
+    /// file and the controller.
+    pub error: Option<Error>,
+}
+
+/// Runs controller `kind` on `problem`: chooses a `best_run` start, follows the seam (the
+/// `global` controller plans the whole seam first), marks the `[downhand]` angles, and smooths
+/// when `options.smooth` is set, reporting each [`Stage`] to `observer`. Fails only on bad
+/// input (controller settings the solver refuses, a `best_run` rule no candidate of which
+/// follows the seam, a missing acceleration or jerk limit for smoothing); a run that fails
+/// part-way, or whose smoothing fails, is an [`RunOutcome::error`] beside what it produced.
+pub fn run_controller(
+    problem: &RunProblem,
     kind: ControllerKind,
-    smooth: bool,
-    on_stage: &mut dyn FnMut(Stage),
-) -> Result<PlannedRun> {
-    let trajectory = plan_with_progress(problem, kind, &mut |k| on_stage(Stage::Step(k)))?;
-    let smoothing = if smooth {
-        on_stage(Stage::Smoothing);
-        match smooth_trajectory(problem, &trajectory) {
-            Ok(smoothed) => SmoothingOutcome::Smoothed(smoothed),
-            Err(error) => SmoothingOutcome::Failed(error),
+    options: RunOptions,
+    observer: &mut dyn FnMut(Stage),
+) -> Result<RunOutcome> {
+    let (problem, selection) = if problem.start_rule.chosen_by_run() && kind != ControllerKind::Global {
+        observer(Stage::ChoosingStart);
+        let selection = select_start(problem, kind, options.candidates)?;
+        (Cow::Owned(selection.fixed_problem(problem)), Some(selection))
+    } else {
+        (Cow::Borrowed(problem), None)
+    };
+    let in_run = problem.in_run(kind);
+    let on_step = &mut |k| observer(Stage::Step(k));
+    let (mut trajectory, failure) = if kind == ControllerKind::Global {
+        // The global programme plans from the start rule itself (every branch at the tilt, or
+        // any tilt).
+        let (trajectory, failure, _) = crate::global::plan_global(&problem, on_step).map_err(problem.in_run(kind))?;
+        (trajectory, failure)
+    } else {
+        let mut controller =
+            build_controller(kind, &problem.robot, problem.seam.task(), &problem.controller).map_err(problem.in_run(kind))?;
+        follow_seam(&problem.robot, &problem.seam, &problem.start, controller.as_mut(), on_step)
+    };
+    if let Some(downhand) = &problem.controller.downhand {
+        trajectory.annotate_downhand(downhand, &problem.robot.chain);
+    }
+    if let Some(error) = failure {
+        let (step, time) = trajectory.records.last().map_or((0, 0.0), |r| (r.step, r.time));
+        let error = in_run(error);
+        let failure = Some(RunFailure::of(&error, step, time));
+        return Ok(RunOutcome { run: ControllerRun { trajectory, smoothed: None, failure }, selection, error: Some(error) });
+    }
+    let (smoothed, error) = if options.smooth {
+        observer(Stage::Smoothing);
+        match smooth_trajectory(&problem, &trajectory) {
+            Ok(smoothed) => (Some(smoothed), None),
+            Err(error @ Error::Run { .. }) => (None, Some(error)),
+            Err(error) => return Err(error),
         }
     } else {
-        SmoothingOutcome::Skipped
+        (None, None)
     };
-    Ok(PlannedRun { trajectory, smoothing })
+    Ok(RunOutcome { run: ControllerRun { trajectory, smoothed, failure: None }, selection, error })
 }
 
-/// Plans `problem` with controller `kind` and, when `smooth` is set, smooths the result with
-/// the problem's `[smoothing]` settings; a smoothing failure is an error here (see
-/// [`plan_and_smooth`] to keep the raw trajectory).
-pub fn run_controller(problem: &Problem, kind: ControllerKind, smooth: bool) -> Result<ControllerRun> {
-    run_controller_with_progress(problem, kind, smooth, &mut |_| {})
-}
-
-/// [`run_controller`], reporting each [`Stage`] to `on_stage` as it is reached.
-pub fn run_controller_with_progress(
-    problem: &Problem,
-    kind: ControllerKind,
-    smooth: bool,
-    on_stage: &mut dyn FnMut(Stage),
-) -> Result<ControllerRun> {
-    match plan_and_smooth_with_progress(problem, kind, smooth, on_stage)?.into_run() {
-        (_, Some(failure)) => Err(failure),
-        (run, None) => Ok(run),
-    }
-}
-
-/// [`run_controller_with_progress`] for a comparison: a run that fails part-way (loses the seam,
-/// or a rate that is not finite) is kept up to the failing step, unsmoothed, with the failure
-/// in [`ControllerRun::failure`] and as the second value. Fails only on bad input and when
-/// smoothing a complete run fails.
-pub fn run_controller_to_failure(
-    problem: &Problem,
-    kind: ControllerKind,
-    smooth: bool,
-    on_stage: &mut dyn FnMut(Stage),
-) -> Result<(ControllerRun, Option<Error>)> {
-    let (trajectory, error) = plan_to_failure(problem, kind, &mut |k| on_stage(Stage::Step(k)))?;
-    if let Some(error) = error {
-        let last = trajectory.records.last().map_or((0, 0.0), |r| (r.step, r.time));
-        let failure = RunFailure::of(&error, last.0, last.1);
-        return Ok((ControllerRun { trajectory, smoothed: None, failure: Some(failure) }, Some(error)));
-    }
-    let smoothed = if smooth {
-        on_stage(Stage::Smoothing);
-        Some(smooth_trajectory(problem, &trajectory)?)
-    } else {
-        None
-    };
-    Ok((ControllerRun { trajectory, smoothed, failure: None }, None))
+/// The raw trajectory of controller `kind` on `problem` (which needs a `[seam]` and a
+/// `[start]`): [`run_controller`] without smoothing, a run that fails part-way an error.
+/// Errors name the file (and, past the start, the controller and the step).
+pub fn plan(problem: &Problem, kind: ControllerKind) -> Result<Trajectory> {
+    let outcome = run_controller(&problem.run_problem()?, kind, RunOptions::RAW, &mut |_| {})?;
+    outcome.error.map_or(Ok(outcome.run.trajectory), Err)
 }
 
 /// Smooths a raw trajectory of `problem` and measures the cost against its seam. Errors name
-/// the file, the controller and the sample.
-pub fn smooth_trajectory(problem: &Problem, trajectory: &Trajectory) -> Result<SmoothedRun> {
-    let seam = problem.seam.as_ref().ok_or_else(|| Error::InvalidField {
-        file: problem.origin.display_name(),
-        field: "seam".into(),
-        reason: "missing: smoothing measures the deviation from a [seam]".into(),
-    })?;
+/// the file, the controller and the sample, or `limits` for a joint without an acceleration
+/// or jerk limit (inside [`Error::Run`]).
+pub fn smooth_trajectory(problem: &RunProblem, trajectory: &Trajectory) -> Result<SmoothedRun> {
     let robot = &problem.robot;
+    let in_run = problem.in_run(trajectory.controller);
     if let Some(reason) = robot.missing_limit(&["acceleration", "jerk"]) {
-        return Err(in_run(problem, trajectory.controller)(Error::InvalidField {
-            file: problem.origin.display_name(),
-            field: "limits".into(),
-            reason,
-        }));
+        return Err(in_run(Error::InvalidField { file: problem.file.clone(), field: "limits".into(), reason }));
     }
     let limits: Vec<JointLimits> = robot.joints.iter().map(|joint| joint.limits).collect();
     let smooth = || {
         let smoother = Smoother::new(&limits, problem.smoothing)?;
         let raw: Vec<JointVector> = trajectory.records.iter().map(|record| record.q).collect();
-        let smoothed = smoother.smooth(&raw, seam.dt())?;
+        let smoothed = smoother.smooth(&raw, problem.seam.dt())?;
         // Arcs as chords within 1e-9 of the robot's size of the circle: far below any deviation.
-        let seam_path = seam.path_polyline(1e-9 * robot.length_scale());
+        let seam_path = problem.seam.path_polyline(1e-9 * robot.length_scale());
         let metrics = smoothing_metrics(&robot.chain, &limits, &raw, &smoothed, &seam_path)?;
         Ok(SmoothedRun { trajectory: smoothed, metrics })
     };
-    smooth().map_err(in_run(problem, trajectory.controller))
-}
-
-impl ControllerRun {
-    /// The run's CSVs, rendered for `robot`: `<controller>.csv` (one row per step, see
-    /// [`Trajectory::write_csv`]) and, when smoothed, `<controller>_smoothed.csv` (see
-    /// [`write_smoothed_csv`]). Fails, writing nothing, on a non-finite value.
-    pub fn csv_files(&self, robot: &Robot) -> Result<Vec<OutputFile>> {
-        let controller = self.trajectory.controller;
-        let mut raw = Vec::new();
-        self.trajectory.write_csv(robot, &mut raw)?;
-        let mut files = vec![OutputFile { name: format!("{controller}.csv"), contents: raw }];
-        if let Some(smoothed) = &self.smoothed {
-            let mut contents = Vec::new();
-            write_smoothed_csv(&mut contents, &smoothed.trajectory, &smoothed.metrics.seam_deviation, robot.length_unit)?;
-            files.push(OutputFile { name: format!("{controller}_smoothed.csv"), contents });
-        }
-        Ok(files)
-    }
+    smooth().map_err(in_run)
 }

@@ -6,18 +6,10 @@
 //!
 //! **Candidates** ([`start_candidates`]): the solutions of the seam's first pose with the tilt
 //! joint held at `tilt`, within the joint limits (revolute angles shifted by 2π to fit), highest
-//! manipulability first and without duplicates (equal to 1e-6 rad / length unit):
-//!
-//! - a regular pose of a chain with the paper's structure: every closed-form branch (up to 8);
-//! - a degenerate pose (a one-parameter family): every sample of the family (every 5° of the free
-//!   angle, per waist and elbow branch); a sample that is a local maximum of the manipulability
-//!   along its branch of a family in the table angle is refined to that maximum as
-//!   `max_manipulability` refines its pick (golden section within one sample spacing);
-//! - any other chain: the distinct solutions numerical inverse kinematics finds from 24 seeded
-//!   starts.
-//!
-//! The first candidate is the greedy one: the start `choose = "max_manipulability"` takes (for a
-//! numerical chain, the solution with the highest manipulability).
+//! manipulability first and without duplicates (equal to 1e-6 rad / length unit): every
+//! closed-form branch, the samples of a degenerate family, or the distinct numerical solutions
+//! (see [`crate::ik::start_candidates`]). The first candidate is the greedy one: the start
+//! `choose = "max_manipulability"` takes.
 //!
 //! **Ranking** ([`RunRank`], best first): the run follows the seam (a start that is off the
 //! seam or singular, a run that leaves the seam's tracking bounds or stops on a non-finite rate
@@ -38,175 +30,21 @@
 //! measures it beside a single plan), about 240 for example 1's family from tilt 0 (59 table
 //! angles within the limits × 4 branches).
 
-use std::borrow::Cow;
 use std::cmp::Ordering;
 
 use rayon::prelude::*;
 
 use crate::controller::{ControllerKind, build_controller};
-use crate::error::{Error, Result};
-use crate::ik::{
-    ClosedForm, FAMILY_SAMPLES, IkSolution, IkSolutions, JointBounds, Metrics, NumericalIkSettings, fit_to_limits,
-    numerical_ik, numerical_ik_solutions, refine_family_sample, wrap_angle,
-};
-use crate::kinematics::{Configuration, JointKind, JointVector, Pose};
-use crate::planner::{TrackingLoss, follow_seam, problem_seam, start_fault};
-use crate::problem::{Problem, StartRule};
 use crate::downhand::reached_and_left;
+use crate::error::{Error, Result};
+use crate::ik::{StartCandidate, start_candidates};
+use crate::kinematics::{JointKind, JointVector};
+use crate::planner::{TrackingLoss, follow_seam};
 use crate::robot::{JointLimits, Robot, limit_allowance};
+use crate::run_problem::{RunProblem, StartRule};
 use crate::seam::Seam;
 use crate::smoothing::Smoother;
 use crate::trajectory::Trajectory;
-
-/// Seeded starts of the numerical inverse kinematics for chains without the closed form (as
-/// `rp-planner ik` uses).
-const NUMERICAL_SEEDS: usize = 24;
-
-/// Two candidates are the same start when every joint agrees to this (rad / length unit,
-/// revolute angles modulo 2π).
-const SAME_START: f64 = 1e-6;
-
-/// One candidate start configuration.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StartCandidate {
-    /// Its branch (`table-/over/elbow+`), with the free angle for a family sample
-    /// (`table-free/facing/elbow+ q1 = 120.000 deg`), or `numerical #i`.
-    pub label: String,
-    /// The joint vector (rad / length unit, padded), within the joint limits.
-    pub q: JointVector,
-    /// Its manipulability `sqrt(det(J Jᵀ))` (length³).
-    pub manipulability: f64,
-}
-
-/// Every candidate start of `pose` with joint `tilt_joint` held at `tilt` (rad), within the
-/// joint limits, the greedy one first, then highest manipulability first, duplicates dropped
-/// (see the module docs).
-///
-/// Fails with [`Error::Unreachable`] when the pose is out of reach, with
-/// [`Error::NoSolutionWithinLimits`] when no solution fits the limits, and with
-/// [`Error::InvalidInput`] when numerical inverse kinematics finds no solution.
-pub fn start_candidates(robot: &Robot, pose: &Pose, tilt: f64, tilt_joint: usize) -> Result<Vec<StartCandidate>> {
-    let (mut candidates, greedy) = match ClosedForm::new(&robot.chain) {
-        Ok(solver) => closed_form_candidates(&solver.with_metrics(Metrics::Manipulability), robot, pose, tilt)?,
-        Err(_) => (numerical_candidates(robot, pose, tilt, tilt_joint)?, None),
-    };
-    // Stable: equal manipulabilities keep the solver's order.
-    candidates.sort_by(|a, b| b.manipulability.total_cmp(&a.manipulability));
-    // The greedy start first: on a family two refined maxima may have equal w to rounding.
-    if let Some(greedy) = greedy
-        && let Some(i) = candidates.iter().position(|c| c.q == greedy)
-    {
-        candidates[..=i].rotate_right(1);
-    }
-    let mut distinct: Vec<StartCandidate> = Vec::with_capacity(candidates.len());
-    for candidate in candidates {
-        if !distinct.iter().any(|kept| same_start(robot, &kept.q, &candidate.q)) {
-            distinct.push(candidate);
-        }
-    }
-    Ok(distinct)
-}
-
-/// The greedy candidate: what `max_manipulability` takes (for a numerical chain, the solution
-/// with the highest manipulability).
-pub fn greedy_start(robot: &Robot, pose: &Pose, tilt: f64, tilt_joint: usize) -> Result<JointVector> {
-    let candidates = start_candidates(robot, pose, tilt, tilt_joint)?;
-    // `start_candidates` fails rather than return no candidate.
-    candidates.first().map(|c| c.q).ok_or_else(|| Error::InvalidInput {
-        what: String::from("inverse kinematics"),
-        reason: String::from("no solution"),
-    })
-}
-
-/// Every closed-form candidate, and the start `max_manipulability` takes (one of them).
-fn closed_form_candidates(
-    solver: &ClosedForm,
-    robot: &Robot,
-    pose: &Pose,
-    tilt: f64,
-) -> Result<(Vec<StartCandidate>, Option<JointVector>)> {
-    let mut solutions = IkSolutions::new();
-    // The same errors, in the same words, as `max_manipulability`: its choice is a candidate.
-    let greedy = crate::ik::choose_solution_with(
-        solver,
-        &mut solutions,
-        robot,
-        pose,
-        tilt,
-        &crate::ik::SolutionChoice::MaxManipulability,
-    )?;
-    let fitted: Vec<(&IkSolution, JointVector)> = solutions
-        .solutions()
-        .iter()
-        .filter_map(|s| fit_to_limits(robot, &s.q, &s.q).ok().map(|q| (s, q)))
-        .collect();
-    let free_joint = solutions.free_joint();
-    let spacing = std::f64::consts::TAU / FAMILY_SAMPLES as f64;
-    let candidates = fitted
-        .iter()
-        .map(|&(solution, q)| {
-            let Some(joint) = free_joint else {
-                return StartCandidate { label: solution.branch.to_string(), q, manipulability: solution.manipulability };
-            };
-            let label = format!("{} q{} = {:.3} deg", solution.branch, joint + 1, q[joint].to_degrees());
-            let local_maximum = fitted.iter().all(|(other, _)| {
-                other.branch != solution.branch
-                    || wrap_angle(other.q[joint] - solution.q[joint]).abs() > 1.5 * spacing
-                    || other.manipulability <= solution.manipulability
-            });
-            let refined = (joint == 0 && local_maximum)
-                .then(|| refine_family_sample(solver, robot, pose, tilt, solution))
-                .flatten()
-                .filter(|(w, _)| *w > solution.manipulability);
-            match refined {
-                Some((manipulability, q)) => StartCandidate {
-                    label: format!("{} q1 = {:.3} deg", solution.branch, q[0].to_degrees()),
-                    q,
-                    manipulability,
-                },
-                None => StartCandidate { label, q, manipulability: solution.manipulability },
-            }
-        })
-        .collect();
-    Ok((candidates, Some(greedy)))
-}
-
-fn numerical_candidates(robot: &Robot, pose: &Pose, tilt: f64, tilt_joint: usize) -> Result<Vec<StartCandidate>> {
-    let bounds = JointBounds::from_robot(robot).with_fixed(tilt_joint, tilt);
-    let settings = NumericalIkSettings { seeds: NUMERICAL_SEEDS, ..NumericalIkSettings::default() };
-    let found = numerical_ik_solutions(&robot.chain, &bounds, pose, &settings);
-    if found.is_empty() {
-        let closest = numerical_ik(&robot.chain, &bounds, pose, None, &settings);
-        return Err(Error::InvalidInput {
-            what: String::from("numerical inverse kinematics"),
-            reason: format!(
-                "no solution from {NUMERICAL_SEEDS} starts: the closest configuration misses by {:.4} {} and {:.4} deg",
-                closest.position_error,
-                robot.length_unit,
-                closest.orientation_error.to_degrees()
-            ),
-        });
-    }
-    Ok(found
-        .iter()
-        .enumerate()
-        .map(|(i, outcome)| StartCandidate {
-            label: format!("numerical #{}", i + 1),
-            q: outcome.q,
-            manipulability: Configuration::new(&robot.chain, &outcome.q).manipulability(),
-        })
-        .collect())
-}
-
-fn same_start(robot: &Robot, a: &JointVector, b: &JointVector) -> bool {
-    robot.joints.iter().enumerate().all(|(i, joint)| {
-        let difference = match joint.kind {
-            JointKind::Revolute => wrap_angle(a[i] - b[i]),
-            JointKind::Prismatic => a[i] - b[i],
-        };
-        difference.abs() <= SAME_START
-    })
-}
 
 /// How a run stands against the problem's bounds, worst first. Leaving the seam's tracking
 /// bounds is the worst; a bound a run may break and still be drawn (a joint position or rate
@@ -392,10 +230,8 @@ impl StartSelection {
 
     /// `problem` with its start fixed at the chosen configuration: planning it gives the
     /// chosen candidate's run.
-    pub fn fixed_problem(&self, problem: &Problem) -> Problem {
-        let mut fixed = problem.clone();
-        fixed.start = Some(StartRule::Joints(self.chosen_start()));
-        fixed
+    pub fn fixed_problem(&self, problem: &RunProblem) -> RunProblem {
+        problem.with_start(self.chosen_start())
     }
 
     /// How much larger the chosen run's minimum manipulability is than the greedy run's
@@ -412,10 +248,10 @@ impl StartSelection {
 /// Errors name the file: a missing seam, a first pose out of reach or without a solution within
 /// the limits (`start.tilt`), a bad controller or smoothing setting, or no candidate that
 /// follows the seam (naming the controller and the greedy candidate's failure).
-pub fn select_start(problem: &Problem, kind: ControllerKind, smoothing: CandidateSmoothing) -> Result<StartSelection> {
-    let file = problem.origin.display_name();
-    let seam = problem_seam(problem)?;
-    let Some(&StartRule::BestRun { tilt, tilt_joint }) = problem.start.as_ref() else {
+pub fn select_start(problem: &RunProblem, kind: ControllerKind, smoothing: CandidateSmoothing) -> Result<StartSelection> {
+    let file = problem.file.clone();
+    let seam = &problem.seam;
+    let StartRule::BestRun { tilt, tilt_joint } = problem.start_rule else {
         return Err(Error::InvalidField {
             file,
             field: String::from("start.choose"),
@@ -426,9 +262,9 @@ pub fn select_start(problem: &Problem, kind: ControllerKind, smoothing: Candidat
     let candidates = start_candidates(robot, &seam.first_pose(), tilt, tilt_joint).map_err(|error| {
         Error::InvalidField { file: file.clone(), field: String::from("start.tilt"), reason: format!("seam.points[0]: {error}") }
     })?;
-    let in_run = crate::planner::in_run(problem, kind);
+    let in_run = problem.in_run(kind);
     // Settings errors are the same for every candidate: report them once, before the runs.
-    build_controller(kind, robot, seam.task(), &problem.controller).map_err(crate::planner::in_run(problem, kind))?;
+    build_controller(kind, robot, seam.task(), &problem.controller).map_err(problem.in_run(kind))?;
     let limits: Vec<JointLimits> = robot.joints.iter().map(|joint| joint.limits).collect();
     let smoother = Smoother::new(&limits, problem.smoothing).map_err(in_run)?;
     let runs: Vec<Result<Result<PlannedCandidate, CandidateFailure>>> = candidates
@@ -448,7 +284,7 @@ pub fn select_start(problem: &Problem, kind: ControllerKind, smoothing: Candidat
             Ok(CandidateRun { candidate, outcome })
         })
         .collect::<Result<_>>()
-        .map_err(crate::planner::in_run(problem, kind))?;
+        .map_err(problem.in_run(kind))?;
     smooth_candidates(&smoother, seam.dt(), &mut candidates, &raws, smoothing);
     let chosen = best_index(&candidates);
     if candidates[chosen].rank().standing == Standing::LeavesSeam {
@@ -456,7 +292,7 @@ pub fn select_start(problem: &Problem, kind: ControllerKind, smoothing: Candidat
         let reason = greedy.outcome.as_ref().err().map_or_else(String::new, ToString::to_string);
         return Err(Error::Run {
             file,
-            controller: kind,
+            controller: kind.name(),
             error: Box::new(Error::InvalidInput {
                 what: String::from("start.choose = \"best_run\""),
                 reason: format!(
@@ -468,20 +304,6 @@ pub fn select_start(problem: &Problem, kind: ControllerKind, smoothing: Candidat
         });
     }
     Ok(StartSelection { controller: kind, candidates, chosen, greedy: 0 })
-}
-
-/// `problem` ready to plan with controller `kind`: unchanged, or, for a `best_run` start, with
-/// the start fixed at the chosen candidate, and the selection (see [`select_start`]).
-pub fn with_chosen_start(
-    problem: &Problem,
-    kind: ControllerKind,
-    smoothing: CandidateSmoothing,
-) -> Result<(Cow<'_, Problem>, Option<StartSelection>)> {
-    if !problem.start.as_ref().is_some_and(StartRule::chosen_by_run) {
-        return Ok((Cow::Borrowed(problem), None));
-    }
-    let selection = select_start(problem, kind, smoothing)?;
-    Ok((Cow::Owned(selection.fixed_problem(problem)), Some(selection)))
 }
 
 /// The index of the best-ranked candidate, the first of equals.
@@ -594,27 +416,27 @@ struct PlannedCandidate {
 /// Plans `seam` from `start` with a fresh controller `kind`; the outer error is a settings
 /// error, the inner one why this start's run failed.
 fn run_candidate(
-    problem: &Problem,
+    problem: &RunProblem,
     seam: &Seam,
     kind: ControllerKind,
     start: &JointVector,
 ) -> Result<Result<PlannedCandidate, CandidateFailure>> {
-    if let Some(reason) = start_fault(problem, seam, start) {
+    if let Some(reason) = problem.start_fault(start) {
         return Ok(Err(CandidateFailure::StartRefused(reason)));
     }
     let mut controller = build_controller(kind, &problem.robot, seam.task(), &problem.controller)?;
-    Ok(match follow_seam(&problem.robot, seam, start, controller.as_mut()) {
-        Ok(mut trajectory) => Ok(PlannedCandidate {
-            figures: {
-                if let Some(downhand) = &problem.controller.downhand {
-                    downhand.annotate(&mut trajectory, &problem.robot.chain);
-                }
-                figures_of(&problem.robot, &trajectory)
-            },
-            raw: trajectory.records.iter().map(|record| record.q).collect(),
-        }),
-        Err(Error::OffSeam(loss)) => Err(CandidateFailure::LeavesSeam(loss)),
-        Err(error) => Err(CandidateFailure::Stopped(error.to_string())),
+    Ok(match follow_seam(&problem.robot, seam, start, controller.as_mut(), &mut |_| {}) {
+        (mut trajectory, None) => {
+            if let Some(downhand) = &problem.controller.downhand {
+                trajectory.annotate_downhand(downhand, &problem.robot.chain);
+            }
+            Ok(PlannedCandidate {
+                figures: figures_of(&problem.robot, &trajectory),
+                raw: trajectory.records.iter().map(|record| record.q).collect(),
+            })
+        }
+        (_, Some(Error::OffSeam(loss))) => Err(CandidateFailure::LeavesSeam(loss)),
+        (_, Some(error)) => Err(CandidateFailure::Stopped(error.to_string())),
     })
 }
 

@@ -1,13 +1,16 @@
-//! The raw trajectory a controller produced: one record per step, and its CSV. Its figures
-//! are computed by [`crate::report::RunSummary`], from [`crate::report::RunSeries::from_trajectory`].
+//! The raw trajectory a controller produced: one record per step, and its CSV; and what a run
+//! made of it ([`ControllerRun`]: the raw trajectory, its smoothed version, how it failed), the
+//! plain data the reports read. Its figures are computed by [`crate::report::RunSummary`],
+//! from [`crate::report::RunSeries::from_trajectory`].
 
 use std::io::Write;
 
 use crate::controller::{ControllerKind, StepStatus};
 use crate::downhand::{Downhand, DownhandStep};
-use crate::error::{Error, Result};
-use crate::output::csv_write_error;
-use crate::kinematics::{JointKind, JointVector};
+use crate::error::{Error, Result, RunFailure};
+use crate::output::{OutputFile, csv_write_error};
+use crate::smoothing::{SmoothedTrajectory, SmoothingMetrics, write_smoothed_csv};
+use crate::kinematics::{Chain, JointKind, JointVector};
 use crate::robot::Robot;
 
 /// One row: the state at the start of step `k` and the command computed from it. The last
@@ -55,7 +58,7 @@ pub struct Trajectory {
     /// The records, step 0 to the final state.
     pub records: Vec<StepRecord>,
     /// The `[downhand]` bound its records were measured against, when the problem has one
-    /// (see [`Downhand::annotate`]).
+    /// (see [`Trajectory::annotate_downhand`]).
     pub downhand: Option<Downhand>,
 }
 
@@ -153,5 +156,59 @@ impl Trajectory {
         }
         writer.flush().map_err(|source| csv_error(source.into()))?;
         Ok(())
+    }
+}
+
+impl Trajectory {
+    /// Sets every record's `gravity_angle` (at its `q_k`) and every step's `downhand`
+    /// classification against `downhand`, and the trajectory's `downhand`, for a trajectory
+    /// of `chain`.
+    pub fn annotate_downhand(&mut self, downhand: &Downhand, chain: &Chain) {
+        let angles: Vec<f64> = self.records.iter().map(|r| downhand.angle_at(chain, &r.q)).collect();
+        let steps = angles.len();
+        for (k, record) in self.records.iter_mut().enumerate() {
+            record.gravity_angle = Some(angles[k]);
+            record.downhand = (k + 1 < steps).then(|| DownhandStep::of(angles[k], angles[k + 1], downhand.max_angle));
+        }
+        self.downhand = Some(*downhand);
+    }
+}
+
+/// A smoothed trajectory and what smoothing cost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmoothedRun {
+    /// The jerk-limited trajectory, from rest to rest.
+    pub trajectory: SmoothedTrajectory,
+    /// Its deviation from the seam and from the raw path, added duration and limit usage.
+    pub metrics: SmoothingMetrics,
+}
+
+/// One controller's raw trajectory and, unless smoothing was skipped or failed, its smoothed
+/// version; a run that failed part-way is kept up to the failing step, unsmoothed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerRun {
+    /// The per-step raw trajectory (up to the failing step when the run failed).
+    pub trajectory: Trajectory,
+    /// The smoothed trajectory, when smoothing was asked for and succeeded.
+    pub smoothed: Option<SmoothedRun>,
+    /// How the run failed part-way, if it did.
+    pub failure: Option<RunFailure>,
+}
+
+impl ControllerRun {
+    /// The run's CSVs, rendered for `robot`: `<controller>.csv` (one row per step, see
+    /// [`Trajectory::write_csv`]) and, when smoothed, `<controller>_smoothed.csv` (see
+    /// [`write_smoothed_csv`]). Fails, writing nothing, on a non-finite value.
+    pub fn csv_files(&self, robot: &Robot) -> Result<Vec<OutputFile>> {
+        let controller = self.trajectory.controller;
+        let mut raw = Vec::new();
+        self.trajectory.write_csv(robot, &mut raw)?;
+        let mut files = vec![OutputFile { name: format!("{controller}.csv"), contents: raw }];
+        if let Some(smoothed) = &self.smoothed {
+            let mut contents = Vec::new();
+            write_smoothed_csv(&mut contents, &smoothed.trajectory, &smoothed.metrics.seam_deviation, robot.length_unit)?;
+            files.push(OutputFile { name: format!("{controller}_smoothed.csv"), contents });
+        }
+        Ok(files)
     }
 }

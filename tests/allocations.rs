@@ -14,7 +14,6 @@ use nalgebra::Vector3;
 use rp_planner::Pose;
 use rp_planner::ik::{ClosedForm, IkSolutions, JointBounds, NumericalIkSettings, TILT_JOINT, numerical_ik};
 use rp_planner::kinematics::{Configuration, JointVector, forward_kinematics};
-use rp_planner::planner::seam_and_start;
 use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 
 thread_local! {
@@ -62,7 +61,8 @@ fn controller_steps_do_not_allocate() {
 }
 
 fn controller_steps_of_problem_do_not_allocate(problem: &Problem) {
-    let (seam, start) = seam_and_start(problem).expect("seam and start");
+    let run_problem = problem.run_problem().expect("seam and start");
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     let mut active_set = problem.controller;
     active_set.qp.solver = QpSolverKind::ActiveSet;
     let cases = ControllerKind::ALL

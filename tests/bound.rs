@@ -68,7 +68,7 @@ fn the_bracket_contains_every_controllers_min_w_from_the_same_start() {
         example2_with(-4.0, "tilt = \"any\"\nchoose = \"max_manipulability\""),
     ];
     for problem in &cases {
-        let report = best_possible(problem, None, &grids(0.5, 0.5)).expect("bound");
+        let report = best_possible(&problem.run_problem().expect("run problem"), None, &grids(0.5, 0.5)).expect("bound");
         assert!(report.lower <= report.upper, "{}: lower {} above upper {}", problem.origin.display_name(), report.lower, report.upper);
         for kind in [ControllerKind::Pinv, ControllerKind::Projection, ControllerKind::Qp] {
             let measured = measured_min_w(problem, kind);
@@ -89,7 +89,7 @@ fn the_bracket_contains_every_controllers_min_w_from_the_same_start() {
 fn the_bracket_narrows_as_the_grid_halves() {
     // Example 2's first 2 in (100 steps) hold its bottleneck (step 31 on the whole seam).
     let problem = example2_with(2.0, "tilt = -45.0\nchoose = \"max_manipulability\"");
-    let report = best_possible(&problem, None, &grids(0.5, 0.125)).expect("bound");
+    let report = best_possible(&problem.run_problem().expect("run problem"), None, &grids(0.5, 0.125)).expect("bound");
     let gaps: Vec<f64> = report.grids.iter().map(|g| g.upper_programme.min(g.upper_worst_step) - g.lower).collect();
     assert_eq!(gaps.len(), 3);
     for (pair, grid) in gaps.windows(2).zip(&report.grids[1..]) {
@@ -198,8 +198,8 @@ fn the_programme_matches_an_exhaustive_enumeration_on_a_short_seam() {
     }
 
     // The bound with `BoundStart` given explicitly agrees with the start rule's.
-    let from_rule = best_possible(&problem, None, &grids(0.25, 0.25)).expect("bound");
-    let explicit = best_possible(&problem, Some(BoundStart::Tilt(start)), &grids(0.25, 0.25)).expect("bound");
+    let from_rule = best_possible(&problem.run_problem().expect("run problem"), None, &grids(0.25, 0.25)).expect("bound");
+    let explicit = best_possible(&problem.run_problem().expect("run problem"), Some(BoundStart::Tilt(start)), &grids(0.25, 0.25)).expect("bound");
     assert_eq!(from_rule.lower, explicit.lower);
     assert_eq!(from_rule.lower, grid.lower);
 }
@@ -226,7 +226,7 @@ fn the_bound_command_prints_json_and_refuses_a_bad_start_tilt() {
     assert!(lower <= upper && lower > 0.0);
     assert_eq!(json["start"]["tilt_deg"].as_f64(), Some(-45.0));
     assert_eq!(json["grids"].as_array().map(Vec::len), Some(2));
-    let library = best_possible(&problem_from_text(&std::fs::read_to_string(&file).expect("read")), None, &grids(0.5, 0.25)).expect("bound");
+    let library = best_possible(&problem_from_text(&std::fs::read_to_string(&file).expect("read")).run_problem().expect("run problem"), None, &grids(0.5, 0.25)).expect("bound");
     assert_eq!(library.lower, lower);
 
     let bad = std::process::Command::new(binary).args(["bound", "--start-tilt", "north"]).arg(&file).output().expect("run binary");

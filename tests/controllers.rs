@@ -16,7 +16,6 @@ use rp_planner::kinematics::{
     Configuration, JointVector, Pose, manipulability, rotation_from_euler_zyx,
 };
 use rp_planner::limits::{JointLimitSet, VelocityDamper};
-use rp_planner::planner::seam_and_start;
 use rp_planner::problem::Origin;
 use rp_planner::task::Task;
 use rp_planner::report::{RunSeries, RunSummary};
@@ -181,7 +180,8 @@ fn fixed_tilt_ik(problem: &Problem, target: &Pose, seed: &JointVector) -> Option
 #[test]
 fn example2_start_reaches_the_first_pose_with_the_largest_fixed_tilt_manipulability() {
     let problem = shipped("paper_example2.toml");
-    let (seam, start) = seam_and_start(&problem).expect("seam and start");
+    let run_problem = problem.run_problem().expect("seam and start");
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     let first = seam.first_pose();
     let configuration = Configuration::new(&problem.robot.chain, &start);
     let task = Task::new(TaskMode::Pose, &configuration, &first);
@@ -376,7 +376,8 @@ fn qp_matches_the_closed_form_when_no_bound_is_active() {
     let wide = problem_from_text(&format!(
         "{text}\n[controller.qp]\ntolerance = 1e-10\nmanipulability_gain = 1e-5\nfeed_forward = false\nmax_step_deg = 1000.0\n"
     ));
-    let (seam, start) = seam_and_start(&wide).expect("seam and start");
+    let run_problem = wide.run_problem().expect("seam and start");
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     let settings = wide.controller.qp;
     let desired = seam.desired_pose(1);
     let dt = seam.dt();
@@ -573,7 +574,8 @@ fn task_jacobian_is_the_derivative_of_the_task_error() {
 #[test]
 fn example1_start_is_on_the_first_seam_pose() {
     let problem = shipped("paper_example1.toml");
-    let (seam, start) = seam_and_start(&problem).expect("seam and start");
+    let run_problem = problem.run_problem().expect("seam and start");
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     let expected = rotation_from_euler_zyx(0.0, 0.0, 0.0);
     let tool = Configuration::new(&problem.robot.chain, &start).tool_pose();
     assert!((tool.position - seam.first_pose().position).norm() < 1e-7);
@@ -590,7 +592,8 @@ fn the_reused_qp_solver_agrees_with_a_freshly_built_one() {
     // tight solver tolerance, so that the two solutions (equilibrated differently) must agree
     // closely.
     let problem = example1_with("[controller.qp]\ntolerance = 1e-10\n");
-    let (seam, start) = seam_and_start(&problem).expect("seam and start");
+    let run_problem = problem.run_problem().expect("seam and start");
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     let settings = problem.controller;
     let limits = || JointLimitSet::new(&problem.robot, &settings.qp.damper());
     let mut reused = QpController::new(TaskMode::Pose, &settings, limits()).expect("builds");

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use rp_planner::controller::ControllerKind;
-use rp_planner::controller::global::plan_global;
+use rp_planner::global::plan_global;
 use rp_planner::pipeline::smooth_trajectory;
 use rp_planner::{Problem, Trajectory, plan};
 
@@ -21,7 +21,9 @@ fn min_w(trajectory: &Trajectory) -> f64 {
 #[test]
 fn global_run_on_example2_is_within_every_limit_and_near_its_plan() {
     let problem = shipped("paper_example2.toml");
-    let (trajectory, bound) = plan_global(&problem, &mut |_| {}).expect("global run");
+    let run_problem = problem.run_problem().expect("a run problem");
+    let (trajectory, failure, bound) = plan_global(&run_problem, &mut |_| {}).expect("global run");
+    assert!(failure.is_none(), "{failure:?}");
     assert_eq!(trajectory.controller, ControllerKind::Global);
     let robot = &problem.robot;
     let seam = problem.seam.as_ref().expect("seam");
@@ -56,6 +58,6 @@ fn global_run_on_example2_is_within_every_limit_and_near_its_plan() {
     let best_run = min_w(&plan(&problem, ControllerKind::Qp).expect("qp run"));
     assert!(best_run <= bound.upper, "qp from the best_run start {best_run} above the upper bound {}", bound.upper);
 
-    let smoothed = smooth_trajectory(&problem, &trajectory).expect("smoothing");
+    let smoothed = smooth_trajectory(&run_problem, &trajectory).expect("smoothing");
     assert!(smoothed.metrics.added_duration <= 2.0, "smoothing adds {} s", smoothed.metrics.added_duration);
 }

@@ -17,7 +17,6 @@ use rp_planner::controller::{
 };
 use rp_planner::kinematics::{Configuration, JointVector};
 use rp_planner::limits::JointLimitSet;
-use rp_planner::planner::seam_and_start;
 use rp_planner::{Problem, plan};
 
 fn shipped(name: &str) -> Problem {
@@ -196,7 +195,8 @@ fn the_iteration_limit_is_reported_not_hidden() {
 #[test]
 fn secondary_objectives_replace_the_manipulability_ascent() {
     let problem = shipped("paper_example1.toml");
-    let (seam, start) = seam_and_start(&problem).expect("seam and start");
+    let run_problem = problem.run_problem().expect("seam and start");
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     let mut settings = problem.controller;
     settings.qp.solver = QpSolverKind::ActiveSet;
     let limits = JointLimitSet::new(&problem.robot, &settings.qp.damper());

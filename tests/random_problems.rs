@@ -33,7 +33,8 @@ use common::table::Table;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rp_planner::kinematics::{Configuration, DhRow, JointKind, JointVector};
-use rp_planner::pipeline::{PlannedRun, SmoothingOutcome, plan_and_smooth};
+use rp_planner::pipeline::{RunOptions, run_controller};
+use rp_planner::trajectory::{SmoothedRun, Trajectory};
 use rp_planner::smoothing::write_smoothed_csv;
 use rp_planner::report::LIMIT_TOLERANCE;
 use rp_planner::{Chain, ControllerKind, Error, Origin, Problem};
@@ -303,6 +304,30 @@ struct Written {
     smoothed: Option<Vec<u8>>,
 }
 
+/// One controller's run, smoothed: the raw trajectory and what became of smoothing it.
+struct PlannedRun {
+    trajectory: Trajectory,
+    smoothing: SmoothingOutcome,
+}
+
+enum SmoothingOutcome {
+    Smoothed(SmoothedRun),
+    Failed(Error),
+}
+
+/// Plans and smooths through the pipeline's one entry point: a run that fails part-way is an
+/// error, a smoothing failure an outcome beside the raw trajectory.
+fn plan_and_smooth(problem: &Problem, kind: ControllerKind) -> Result<PlannedRun, Error> {
+    let outcome = run_controller(&problem.run_problem()?, kind, RunOptions::SMOOTHED, &mut |_| {})?;
+    let smoothing = match (outcome.run.failure, outcome.error, outcome.run.smoothed) {
+        (Some(_), Some(error), _) => return Err(error),
+        (_, Some(error), _) => SmoothingOutcome::Failed(error),
+        (_, None, Some(smoothed)) => SmoothingOutcome::Smoothed(smoothed),
+        (_, None, None) => unreachable!("a complete, smoothed run has its smoothed trajectory"),
+    };
+    Ok(PlannedRun { trajectory: outcome.run.trajectory, smoothing })
+}
+
 fn write(problem: &Problem, run: &PlannedRun) -> Written {
     let mut raw = Vec::new();
     run.trajectory.write_csv(&problem.robot, &mut raw).expect("a planned trajectory is finite");
@@ -428,7 +453,7 @@ fn check_problem(generated: &RandomProblem, tally: &mut Tally) -> Result<(), Str
     let problem = Problem::from_text(&generated.text, origin).map_err(|e| format!("invalid: {e}"))?;
     for kind in ControllerKind::ALL {
         tally.runs += 1;
-        let run = match plan_and_smooth(&problem, kind, true) {
+        let run = match plan_and_smooth(&problem, kind) {
             Ok(run) => run,
             Err(error) => {
                 // The only way a reachable seam may fail to plan: the controller could not
@@ -468,7 +493,7 @@ fn check_problem(generated: &RandomProblem, tally: &mut Tally) -> Result<(), Str
             tally.reference_failed += agreement.reference_failed;
             tally.solver_differences.push(agreement.worst);
         }
-        let again = plan_and_smooth(&problem, kind, true).map_err(|e| format!("{kind}: second run failed: {e}"))?;
+        let again = plan_and_smooth(&problem, kind).map_err(|e| format!("{kind}: second run failed: {e}"))?;
         let again = write(&problem, &again);
         if Table::parse(&again.raw).without("solve_us") != raw.without("solve_us") || again.smoothed != written.smoothed {
             return Err(format!("{kind}: a second run wrote different CSV bytes"));

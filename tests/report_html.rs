@@ -345,7 +345,15 @@ fn degenerate_runs_render_without_non_numbers() {
 #[test]
 fn a_run_series_is_the_planned_trajectory_and_its_smoothed_run() {
     let problem = Problem::load(Origin::Builtin("paper_example1.toml")).unwrap();
-    let run = rp_planner::pipeline::run_controller(&problem, rp_planner::ControllerKind::Qp, true).unwrap();
+    let outcome = rp_planner::pipeline::run_controller(
+        &problem.run_problem().unwrap(),
+        rp_planner::ControllerKind::Qp,
+        rp_planner::pipeline::RunOptions::SMOOTHED,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(outcome.error.is_none());
+    let run = outcome.run;
     let series = RunSeries::from_run(&run, &problem.robot);
     let records = &run.trajectory.records;
     assert_eq!(series.controller, "qp");

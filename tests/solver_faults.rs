@@ -17,7 +17,8 @@ use rp_planner::controller::{
 };
 use rp_planner::kinematics::{Configuration, JointVector, Pose};
 use rp_planner::limits::JointLimitSet;
-use rp_planner::planner::{SINGULAR_TOLERANCE, follow_seam};
+use rp_planner::controller::SINGULAR_TOLERANCE;
+use rp_planner::planner::follow_seam;
 use rp_planner::smoothing::{RuckigFailure, SmoothingFailure, SmoothingMethod, SmoothingStep};
 use rp_planner::task::Task;
 use rp_planner::{Error, JointLimits, Problem, Seam, Smoother, SmootherSettings, TaskMode};
@@ -257,7 +258,8 @@ fn an_exactly_singular_jacobian_mid_run_is_flagged_and_every_controller_copes() 
     for kind in ControllerKind::ALL {
         let inner = build_controller(kind, robot, TaskMode::Pose, &problem.controller).expect("controller");
         let mut controller = IntoSingularity { inner, target: singular, at, step: 0 };
-        let trajectory = follow_seam(robot, &seam, &start, &mut controller).expect("runs");
+        let (trajectory, failure) = follow_seam(robot, &seam, &start, &mut controller, &mut |_| {});
+        assert!(failure.is_none(), "runs: {failure:?}");
         let record = trajectory.records[at];
         let status = record.status.expect("a step");
 

@@ -8,11 +8,11 @@ use std::process::Command;
 use rp_planner::controller::ControllerKind;
 use rp_planner::ik::{JointBounds, NumericalIkSettings, SolutionChoice, TILT_JOINT, choose_solution, numerical_ik_solutions, wrap_angle};
 use rp_planner::kinematics::{Configuration, forward_kinematics};
-use rp_planner::planner::plan;
+use rp_planner::plan;
 use rp_planner::problem::{StartRule, builtin_file};
-use rp_planner::start_rule::{
-    CandidateSmoothing, RunRank, StartSelection, Standing, select_start, start_candidates,
-};
+use rp_planner::ik::start_candidates;
+use rp_planner::pipeline::{RunOptions, run_controller};
+use rp_planner::start_rule::{CandidateSmoothing, RunRank, StartSelection, Standing, select_start};
 use rp_planner::{JointVector, Origin, Pose, Problem, Robot, Trajectory};
 
 const EXAMPLE2: &str = "paper_example2.toml";
@@ -195,11 +195,14 @@ fn example2_chooses_the_run_with_the_largest_min_w_for_every_controller() {
     let problem = example2("best_run");
     let greedy_problem = example2("max_manipulability");
     for kind in ControllerKind::ALL {
-        let selection = select_start(&problem, kind, CandidateSmoothing::TiesOnly).expect("selection");
+        let selection = select_start(&problem.run_problem().expect("run problem"), kind, CandidateSmoothing::TiesOnly).expect("selection");
         assert_choice_is_best(&problem, &selection);
         // Planning the best_run problem is planning from the chosen start.
         let chosen = plan(&problem, kind).expect("best_run plan");
-        let fixed = plan(&selection.fixed_problem(&problem), kind).expect("fixed plan");
+        let fixed = run_controller(&selection.fixed_problem(&problem.run_problem().expect("run problem")), kind, RunOptions::RAW, &mut |_| {})
+            .expect("fixed plan")
+            .run
+            .trajectory;
         assert_eq!(min_w(&chosen), min_w(&fixed));
         assert_eq!(chosen.records.len(), fixed.records.len());
         assert!(chosen.records.iter().zip(&fixed.records).all(|(a, b)| a.q == b.q));
@@ -216,7 +219,7 @@ fn example2_ships_best_run_and_qp_gains_over_the_greedy_start() {
     // The shipped file's rule is the same as the test's.
     let shipped = Problem::from_text(builtin_file(EXAMPLE2).expect("shipped"), Origin::Builtin(EXAMPLE2)).expect("valid");
     assert_eq!(shipped.start, example2("best_run").start);
-    let selection = select_start(&shipped, ControllerKind::Qp, CandidateSmoothing::TiesOnly).expect("selection");
+    let selection = select_start(&shipped.run_problem().expect("run problem"), ControllerKind::Qp, CandidateSmoothing::TiesOnly).expect("selection");
     let chosen = selection.chosen_run().outcome.as_ref().expect("follows the seam");
     assert!(chosen.min_manipulability >= 915.0, "{chosen:?}");
     assert_ne!(selection.chosen, selection.greedy);
@@ -228,7 +231,7 @@ fn projection_runs_that_pass_a_position_limit_rank_below_those_that_hold() {
     // The projection scheme knows no position limits: from example 2's second branch its run
     // has the larger min w (915.8 against 901.5) but passes the wrist's limit.
     let problem = example2("best_run");
-    let selection = select_start(&problem, ControllerKind::Projection, CandidateSmoothing::TiesOnly).expect("selection");
+    let selection = select_start(&problem.run_problem().expect("run problem"), ControllerKind::Projection, CandidateSmoothing::TiesOnly).expect("selection");
     assert_choice_is_best(&problem, &selection);
     let figures: Vec<_> = selection.candidates.iter().filter_map(|run| run.outcome.as_ref().ok()).collect();
     let breaking: Vec<_> = figures.iter().filter(|f| f.standing == Standing::BreaksBound).collect();
@@ -243,7 +246,7 @@ fn projection_runs_that_pass_a_position_limit_rank_below_those_that_hold() {
 fn downhand_runs_that_break_the_bound_rank_below_those_that_hold_it() {
     let problem = shipped_with_start("downhand_flange.toml", "tilt = 0.0\nchoose = \"best_run\"");
     for kind in [ControllerKind::Qp, ControllerKind::Pinv] {
-        let selection = select_start(&problem, kind, CandidateSmoothing::TiesOnly).expect("selection");
+        let selection = select_start(&problem.run_problem().expect("run problem"), kind, CandidateSmoothing::TiesOnly).expect("selection");
         assert_choice_is_best(&problem, &selection);
         let standings: Vec<Standing> = selection
             .candidates
@@ -265,12 +268,12 @@ fn the_choice_does_not_depend_on_the_thread_count() {
     for (problem, kind) in &cases {
         let on = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
-            pool.install(|| select_start(problem, *kind, CandidateSmoothing::All).expect("selection"))
+            pool.install(|| select_start(&problem.run_problem().expect("run problem"), *kind, CandidateSmoothing::All).expect("selection"))
         };
         let (one, two) = (on(1), on(2));
         assert_eq!(one, two, "{kind}");
         // Smoothing only the ties chooses the same start.
-        let ties_only = select_start(problem, *kind, CandidateSmoothing::TiesOnly).expect("selection");
+        let ties_only = select_start(&problem.run_problem().expect("run problem"), *kind, CandidateSmoothing::TiesOnly).expect("selection");
         assert_eq!(ties_only.chosen, one.chosen, "{kind}");
         assert!(one.candidates.iter().filter_map(|c| c.outcome.as_ref().ok()).all(|f| f.smoothed_duration.is_some()));
     }
@@ -279,7 +282,7 @@ fn the_choice_does_not_depend_on_the_thread_count() {
 #[test]
 fn example1_family_choice_is_the_best_of_its_runs() {
     let problem = example1_family("best_run");
-    let selection = select_start(&problem, ControllerKind::Pinv, CandidateSmoothing::TiesOnly).expect("selection");
+    let selection = select_start(&problem.run_problem().expect("run problem"), ControllerKind::Pinv, CandidateSmoothing::TiesOnly).expect("selection");
     assert_choice_is_best(&problem, &selection);
 }
 
@@ -323,7 +326,7 @@ fn numerical_chains_take_the_distinct_numerical_solutions() {
         assert_eq!(candidate.q[tilt_joint], tilt);
         assert_reaches(&problem.robot, &candidate.q, &pose, 1e-8);
     }
-    let selection = select_start(&problem, ControllerKind::Projection, CandidateSmoothing::TiesOnly).expect("selection");
+    let selection = select_start(&problem.run_problem().expect("run problem"), ControllerKind::Projection, CandidateSmoothing::TiesOnly).expect("selection");
     assert_choice_is_best(&problem, &selection);
 }
 
@@ -355,7 +358,7 @@ fn run_prints_each_candidate_and_the_choice() {
     let output = binary(&["run", &problem, "--controller", "qp", "--no-smooth", "--out", &out]);
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     let stdout = String::from_utf8(output.stdout).expect("utf-8");
-    let selection = select_start(&example2("best_run"), ControllerKind::Qp, CandidateSmoothing::TiesOnly).expect("selection");
+    let selection = select_start(&example2("best_run").run_problem().expect("run problem"), ControllerKind::Qp, CandidateSmoothing::TiesOnly).expect("selection");
     let n = selection.candidates.len();
     assert!(stdout.contains(&format!("qp: start chosen by best_run from {n} candidates: ")), "{stdout}");
     let lines: Vec<&str> = stdout.lines().filter(|l| l.starts_with("  candidate ")).collect();
@@ -386,7 +389,7 @@ fn compare_adds_a_starts_table() {
     let mut chosen_rows = 0;
     let mut candidates = 0;
     for kind in ControllerKind::ALL {
-        let selection = select_start(&problem, kind, CandidateSmoothing::All).expect("selection");
+        let selection = select_start(&problem.run_problem().expect("run problem"), kind, CandidateSmoothing::All).expect("selection");
         candidates += selection.candidates.len();
         for (i, run) in selection.candidates.iter().enumerate() {
             let row = rows

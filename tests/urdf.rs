@@ -11,7 +11,7 @@ use common::{assert_close, paper_robot, random_q, rng};
 use nalgebra::{Rotation3, Translation3, Unit, Vector3};
 use rand::Rng;
 use rp_planner::kinematics::{Configuration, Frame, JointVector, forward_kinematics};
-use rp_planner::planner::plan;
+use rp_planner::plan;
 use rp_planner::problem::Origin;
 use rp_planner::urdf::urdf_chain;
 use rp_planner::{ControllerKind, Problem, Robot};

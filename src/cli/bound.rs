@@ -6,9 +6,10 @@ use std::path::PathBuf;
 
 use rp_planner::Problem;
 use rp_planner::controller::ControllerKind;
-use rp_planner::controller::global::planned_bound;
-use rp_planner::global::{BoundReport, BoundSettings, BoundStart, best_possible};
-use rp_planner::problem::StartRule;
+use rp_planner::ik::SolutionChoice;
+use rp_planner::global::{BoundReport, BoundSettings, BoundStart, best_possible, bound_settings, planned_bound};
+use rp_planner::run_problem::{RunProblem, StartRule};
+
 use rp_planner::report::RunSeries;
 use rp_planner::report::bound::{BoundSection, html_section, insert_html_section, lines, markdown_section};
 use serde_json::json;
@@ -60,7 +61,15 @@ pub fn run(args: &BoundArgs) -> anyhow::Result<()> {
         time_budget_s: args.time_budget,
         memory_budget_mb: args.memory_budget,
     };
-    let report = best_possible(&problem, start, &settings)?;
+    let mut problem = problem;
+    if problem.start.is_none() && start.is_some() {
+        // `--start-tilt` stands in for a missing [start]: the bound plans its own start.
+        problem.start = Some(match start {
+            Some(BoundStart::Tilt(tilt)) => StartRule::InverseKinematics { tilt, choice: SolutionChoice::MaxManipulability },
+            _ => StartRule::AnyTilt { choice: SolutionChoice::MaxManipulability },
+        });
+    }
+    let report = best_possible(&problem.run_problem()?, start, &settings)?;
     let unit = problem.robot.length_unit.symbol();
     if args.json {
         println!("{}", serde_json::to_string(&json_report(&problem, &report))?);
@@ -182,11 +191,11 @@ pub struct CompareBounds {
 }
 
 /// The brackets of `problem` for `compare --global`.
-pub fn compare_bounds(problem: &Problem) -> anyhow::Result<CompareBounds> {
+pub fn compare_bounds(problem: &RunProblem) -> anyhow::Result<CompareBounds> {
     let bound = planned_bound(problem)?;
-    let free = match problem.start {
-        Some(StartRule::AnyTilt { .. }) => None,
-        _ => Some(best_possible(problem, Some(BoundStart::AnyTilt), &problem.controller.global.bound())?),
+    let free = match problem.start_rule {
+        StartRule::AnyTilt { .. } => None,
+        _ => Some(best_possible(problem, Some(BoundStart::AnyTilt), &bound_settings(&problem.controller.global))?),
     };
     Ok(CompareBounds { bound, free })
 }

@@ -11,11 +11,11 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 use rp_planner::export::{ExportFormat, export_files};
 use rp_planner::output::{OutputFile, OutputSet, check_output_dir};
-use rp_planner::pipeline::{ControllerRun, run_controller_to_failure};
-use rp_planner::report::{ReportInput, RunSummary, problem_name, render_html, render_markdown, starts_html, starts_markdown, starts_text};
-use rp_planner::start_rule::{CandidateSmoothing, StartSelection, with_chosen_start};
 use rp_planner::Problem;
-use rp_planner::problem::StartRule;
+use rp_planner::pipeline::{RunOptions, run_controller};
+use rp_planner::report::{ReportInput, RunSummary, problem_name, render_html, render_markdown, starts_html, starts_markdown, starts_text};
+use rp_planner::start_rule::{CandidateSmoothing, StartSelection};
+use rp_planner::trajectory::ControllerRun;
 
 use super::progress::StepProgress;
 use super::summary::{run_text, step_text};
@@ -104,28 +104,29 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     let progress = StepProgress::new(jobs.iter().map(|(problem, _)| steps(problem) * kinds.len() as u64).sum())?;
     let mut rendered = Vec::with_capacity(jobs.len());
     let mut failed = Vec::new();
+    // A `best_run` start is chosen per controller, every candidate smoothed for the table.
+    let options = RunOptions { smooth: !args.no_smooth, candidates: CandidateSmoothing::All };
     for (problem, dir) in &jobs {
         let name = problem_name(&problem.origin);
+        let run_problem = problem.run_problem()?;
         let mut runs: Vec<ControllerRun> = Vec::with_capacity(kinds.len());
         let mut selections = Vec::new();
         for &kind in &kinds {
             let label = format!("{name}: {kind}");
-            // A `best_run` start is chosen per controller, every candidate smoothed for the table.
-            if problem.start.as_ref().is_some_and(StartRule::chosen_by_run) {
-                progress.say(format!("{label}: choosing the start (best_run)"));
+            let outcome = run_controller(&run_problem, kind, options, &mut progress.stages(&label))?;
+            match (&outcome.run.failure, outcome.error) {
+                (Some(failure), _) => failed.push(format!("{name}: {kind} at step {}", failure.step)),
+                // A complete run whose smoothing fails refuses the comparison.
+                (None, Some(error)) => return Err(error.into()),
+                (None, None) => {}
             }
-            let (run_problem, selection) = with_chosen_start(problem, kind, CandidateSmoothing::All)?;
-            selections.extend(selection);
-            let (run, _) = run_controller_to_failure(&run_problem, kind, !args.no_smooth, &mut progress.stages(&label))?;
-            if let Some(failure) = &run.failure {
-                failed.push(format!("{name}: {kind} at step {}", failure.step));
-            }
-            runs.push(run);
+            selections.extend(outcome.selection);
+            runs.push(outcome.run);
             progress.finish_run(steps(problem));
         }
         let bounds = if args.global {
             progress.say(format!("{name}: best possible min w"));
-            Some(super::bound::compare_bounds(problem)?)
+            Some(super::bound::compare_bounds(&run_problem)?)
         } else {
             None
         };

@@ -29,13 +29,14 @@ impl StepProgress {
     }
 
     /// The callback for one controller run labelled `label`: moves the bar with its steps and
-    /// says when smoothing starts.
+    /// says when a `best_run` start is being chosen and when smoothing starts.
     pub fn stages<'a>(&'a self, label: &'a str) -> impl FnMut(Stage) + 'a {
         self.bar.set_message(label.to_owned());
         let base = self.done.get();
         move |stage| match stage {
             Stage::Step(k) if k % STEPS_PER_UPDATE == 0 => self.bar.set_position(base + k as u64),
             Stage::Step(_) => {}
+            Stage::ChoosingStart => self.bar.set_message(format!("{label}: choosing the start (best_run)")),
             Stage::Smoothing => self.bar.set_message(format!("{label}: smoothing")),
         }
     }

@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 use rp_planner::controller::ControllerKind;
 use rp_planner::export::{ExportFormat, export_files};
 use rp_planner::output::{OutputSet, check_output_dir};
-use rp_planner::pipeline::{PlannedRun, plan_and_smooth_with_progress};
-use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin, StartRule};
+use rp_planner::pipeline::{RunOptions, RunOutcome, run_controller};
+use rp_planner::problem::{DEFAULT_RUN_PROBLEM, Origin};
 use rp_planner::report::{RunSeries, RunSummary, starts_text};
-use rp_planner::start_rule::{CandidateSmoothing, with_chosen_start};
 use rp_planner::smoothing::SmoothingStep;
+use rp_planner::start_rule::CandidateSmoothing;
 use rp_planner::{Error, Problem};
 
 use super::progress::StepProgress;
@@ -76,39 +76,41 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         None => Problem::load(Origin::Builtin(DEFAULT_RUN_PROBLEM))?,
     };
     super::warn_about(&problem);
+    let run_problem = problem.run_problem()?;
     let kinds = args.controller.kinds();
-    let steps = problem.seam.as_ref().map_or(0, |seam| seam.step_count() as u64 + 1);
+    let steps = run_problem.seam.step_count() as u64 + 1;
     let progress = StepProgress::new(steps * kinds.len() as u64)?;
-    let mut start_texts = Vec::with_capacity(kinds.len());
-    let planned = kinds
+    // A `best_run` start is chosen per controller, smoothing only the candidates that tie.
+    let options = RunOptions { smooth: !args.no_smooth, candidates: CandidateSmoothing::TiesOnly };
+    let outcomes = kinds
         .into_iter()
         .map(|kind| {
-            let label = kind.to_string();
-            // A `best_run` start is chosen per controller; the run then starts there.
-            if problem.start.as_ref().is_some_and(StartRule::chosen_by_run) {
-                progress.say(format!("{label}: choosing the start (best_run)"));
-            }
-            let (run_problem, selection) = with_chosen_start(&problem, kind, CandidateSmoothing::TiesOnly)?;
-            start_texts.push(selection.map_or_else(String::new, |s| starts_text(&problem.robot, &s)));
-            let planned = plan_and_smooth_with_progress(&run_problem, kind, !args.no_smooth, &mut progress.stages(&label));
+            let outcome = run_controller(&run_problem, kind, options, &mut progress.stages(&kind.to_string()));
             progress.finish_run(steps);
-            planned
+            match outcome {
+                // A run that fails part-way writes nothing: its failure is the command's.
+                Ok(RunOutcome { run, error: Some(error), .. }) if run.failure.is_some() => Err(error),
+                other => other,
+            }
         })
-        .collect::<Result<Vec<PlannedRun>, _>>();
+        .collect::<Result<Vec<RunOutcome>, _>>();
     progress.clear();
-    let planned = planned?;
-    let (runs, failures): (Vec<_>, Vec<_>) = planned.into_iter().map(PlannedRun::into_run).unzip();
+    let outcomes = outcomes?;
     let mut outputs = OutputSet::new();
     let mut console = String::new();
-    for ((run, failure), start_text) in runs.iter().zip(&failures).zip(&start_texts) {
-        console.push_str(start_text);
+    for outcome in &outcomes {
+        let run = &outcome.run;
+        if let Some(selection) = &outcome.selection {
+            console.push_str(&starts_text(&problem.robot, selection));
+        }
         let mut files = run.csv_files(&problem.robot)?;
         files.extend(export_files(run, &problem.robot, args.export)?);
         let paths = outputs.write_files(&args.out, files);
         let summary = RunSummary::of(&RunSeries::from_run(run, &problem.robot), &problem.robot);
         console.push_str(&run_text(&problem.robot, run.trajectory.controller.name(), &summary, &paths));
         console.push_str(&step_text(&run.trajectory, &summary));
-        if let Some(error) = failure {
+        // The only error left is a smoothing failure: the raw trajectory is complete.
+        if let Some(error) = &outcome.error {
             let smoothed = args.out.join(format!("{}_smoothed.csv", run.trajectory.controller));
             console.push_str(&smoothing_failure_text(&problem, error, &smoothed));
             outputs.remove(smoothed.with_extension("json"));
@@ -117,7 +119,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     signals::commit(outputs)?;
     print!("{console}");
-    match failures.into_iter().flatten().next() {
+    match outcomes.into_iter().find_map(|outcome| outcome.error) {
         Some(error) => Err(error.into()),
         None => Ok(()),
     }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use rp_planner::controller::StepOutcome;
 use rp_planner::kinematics::JointKind;
-use rp_planner::planner::SINGULAR_TOLERANCE;
+use rp_planner::controller::SINGULAR_TOLERANCE;
 use rp_planner::report::{RunSummary, Violations};
 use rp_planner::{Robot, Trajectory};
 

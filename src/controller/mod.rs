@@ -75,6 +75,10 @@ impl fmt::Display for ControllerKind {
 /// Default relative singular-value cutoff of the pseudo-inverse.
 pub const DEFAULT_PSEUDO_INVERSE_CUTOFF: f64 = 1e-10;
 
+/// A Jacobian counts as singular when `σ_min ≤ SINGULAR_TOLERANCE · σ_max`: the default
+/// pseudo-inverse cutoff, below which `pinv` and `projection` drop a direction.
+pub const SINGULAR_TOLERANCE: f64 = DEFAULT_PSEUDO_INVERSE_CUTOFF;
+
 /// `[controller]`: the settings of every controller; each field has a default.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -156,7 +160,7 @@ pub struct StepStatus {
     /// Projection only: `J⁺ v` alone exceeds a rate limit, so `k = 0` and the step exceeds it.
     pub task_exceeds_rate_limit: bool,
     /// The 6×n Jacobian at the step's configuration is singular
-    /// (`σ_min ≤ `[`crate::planner::SINGULAR_TOLERANCE`]` · σ_max`): `pinv` and `projection`
+    /// (`σ_min ≤ `[`SINGULAR_TOLERANCE`]` · σ_max`): `pinv` and `projection`
     /// dropped the lost direction, the QP relied on its damping. Set by the planner.
     pub singular: bool,
 }

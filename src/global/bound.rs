@@ -23,7 +23,7 @@ use super::layer::Sampler;
 use super::programme::{GridPath, StartSamples, solve_grid};
 use crate::error::{Error, Result};
 use crate::ik::TILT_JOINT;
-use crate::problem::{Problem, StartRule};
+use crate::run_problem::{RunProblem, StartRule};
 use crate::seam::TaskMode;
 
 /// How the bound refines its grid, and the budgets that stop it.
@@ -44,7 +44,7 @@ pub struct BoundSettings {
 
 impl Default for BoundSettings {
     fn default() -> Self {
-        Self { initial_grid_deg: 0.5, finest_grid_deg: 1.0 / 64.0, tolerance: 0.005, time_budget_s: 120.0, memory_budget_mb: 4000.0 }
+        Self { initial_grid_deg: crate::controller::global::INITIAL_GRID_DEG, finest_grid_deg: 1.0 / 64.0, tolerance: 0.005, time_budget_s: 120.0, memory_budget_mb: 4000.0 }
     }
 }
 
@@ -188,29 +188,29 @@ impl BoundReport {
 /// The bracket on the best achievable min w of `problem` from its start rule (or from
 /// `start`, when given), refined by `settings`.
 ///
-/// Fails when the problem has no seam or start, when its task is not `pose`, when the closed
+/// Fails when its task is not `pose`, when the closed
 /// form does not apply to its chain, and when no grid path follows the seam.
-pub fn best_possible(problem: &Problem, start: Option<BoundStart>, settings: &BoundSettings) -> Result<BoundReport> {
+pub fn best_possible(problem: &RunProblem, start: Option<BoundStart>, settings: &BoundSettings) -> Result<BoundReport> {
     best_possible_with(problem, start, settings, &mut |_| {})
 }
 
 /// [`best_possible`], calling `on_grid` after each grid.
 pub fn best_possible_with(
-    problem: &Problem,
+    problem: &RunProblem,
     start: Option<BoundStart>,
     settings: &BoundSettings,
     on_grid: &mut dyn FnMut(&GridResult),
 ) -> Result<BoundReport> {
     settings.validate()?;
-    let file = problem.origin.display_name();
+    let file = problem.file.clone();
     let invalid = |field: &str, reason: &str| Error::InvalidField { file: file.clone(), field: field.into(), reason: reason.into() };
-    let seam = problem.seam.as_ref().ok_or_else(|| invalid("seam", "missing: the bound needs a [seam] section"))?;
+    let seam = &problem.seam;
     if seam.task() != TaskMode::Pose {
         return Err(invalid("seam.task", "the bound handles the pose task only (torch_axis has a two-dimensional self-motion)"));
     }
     let start = match start {
         Some(start) => start,
-        None => BoundStart::of(problem.start.as_ref().ok_or_else(|| invalid("start", "missing: the bound needs a [start] section"))?),
+        None => BoundStart::of(&problem.start_rule),
     };
     let tilt = &problem.robot.joints[TILT_JOINT].limits;
     let began = Instant::now();

@@ -25,15 +25,17 @@
 //!
 //! [`bound`] refines the grid by halving until the bracket is within a tolerance or a time or
 //! memory budget runs out; [`schedule`] turns the best path into the reference of the
-//! `global` controller ([`crate::controller::global`]).
+//! `global` controller ([`controller`]).
 //!
 //! The torch-axis task (`task = "torch_axis"`) leaves a two-dimensional self-motion (tilt and
 //! the roll about the torch axis): see [`bound`] for what it would need.
 
 pub mod bound;
+pub mod controller;
 pub mod layer;
 pub mod programme;
 pub mod schedule;
 
+pub use controller::{GlobalController, bound_settings, follow_plan, plan_global, planned_bound};
 pub use bound::{BoundReport, BoundSettings, BoundStart, GridResult, StopReason, best_possible};
 pub use programme::{GridPath, PathNode};

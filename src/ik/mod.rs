@@ -9,18 +9,23 @@
 //! - [`limits`]: joint bounds, and fitting revolute angles into their limits by 2π shifts.
 //! - [`choose_solution`]: one solution by a rule (highest manipulability, nearest to a
 //!   configuration), within the limits: the IK start rule of problem files.
+//! - [`start_candidates`]: every distinct solution at a held tilt within the limits, the
+//!   candidates of `[start] choose = "best_run"`.
 //!
 //! Units: angles in rad, lengths in the chain's length unit. A pose's error is measured as the
 //! distance between tool points (length unit) and the angle of the rotation vector of
 //! `R_reached R_targetᵀ` (rad).
 
+mod candidates;
 mod choose;
 pub mod closed_form;
 pub mod limits;
 pub mod numerical;
-mod reach;
+// The reach failure is plain data at the bottom of the house, beside the error it fills.
+use crate::error::reach;
 mod solution;
 
+pub use candidates::{StartCandidate, greedy_start, start_candidates};
 pub use choose::{NUMERICAL_SEEDS, SolutionChoice, choose_closed_form_solution, choose_solution, choose_solution_with};
 pub(crate) use choose::refine_family_sample;
 pub use closed_form::{ClosedForm, FAMILY_SAMPLES, Metrics, TILT_JOINT, closed_form_ik};

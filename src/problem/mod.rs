@@ -34,6 +34,7 @@ use crate::controller::{ControllerSettings, QpSolverKind};
 use crate::error::{Error, Result};
 use crate::kinematics::{Configuration, JointKind, JointVector};
 use crate::robot::Robot;
+use crate::run_problem::RunProblem;
 use crate::seam::Seam;
 use crate::smoothing::SmootherSettings;
 use parse::{Checker, parse_toml};
@@ -53,6 +54,14 @@ impl Origin {
         match self {
             Self::File(path) => path.display().to_string(),
             Self::Builtin(name) => format!("<built-in {name}>"),
+        }
+    }
+
+    /// The file's name without its directory (`paper_example1.toml`), or the built-in name.
+    pub fn file_name(&self) -> String {
+        match self {
+            Self::File(path) => path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned()),
+            Self::Builtin(name) => (*name).to_string(),
         }
     }
 
@@ -185,6 +194,32 @@ impl Problem {
             smoothing: spec.smoothing,
             warnings,
         })
+    }
+}
+
+impl Problem {
+    /// What a run of this problem needs, checked once (see [`RunProblem::new`]): errors name
+    /// the file and the section or field at fault (a missing `[seam]` or `[start]`, a joint
+    /// without a rate limit, a first seam pose out of reach, a start off the seam or singular).
+    pub fn run_problem(&self) -> Result<RunProblem> {
+        let file = self.origin.display_name();
+        let missing = |section: &str| Error::InvalidField {
+            file: file.clone(),
+            field: section.to_string(),
+            reason: format!("missing: `run` needs a [{section}] section"),
+        };
+        let seam = self.seam.clone().ok_or_else(|| missing("seam"))?;
+        let start = self.start.clone().ok_or_else(|| missing("start"))?;
+        RunProblem::new(
+            file.clone(),
+            self.origin.file_name(),
+            self.robot.clone(),
+            seam,
+            start,
+            self.allow_singular_start,
+            self.controller.clone(),
+            self.smoothing,
+        )
     }
 }
 

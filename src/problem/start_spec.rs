@@ -16,9 +16,10 @@ use serde::Deserialize;
 
 use super::parse::Checker;
 use crate::error::Result;
-use crate::ik::{SolutionChoice, TILT_JOINT, choose_solution};
-use crate::kinematics::{JointKind, JointVector, Pose};
+use crate::ik::{SolutionChoice, TILT_JOINT};
+use crate::kinematics::{JointKind, JointVector};
 use crate::robot::Robot;
+pub use crate::run_problem::StartRule;
 
 /// `[start]` as written.
 #[derive(Debug, Clone, Deserialize)]
@@ -76,10 +77,6 @@ impl<'de> Deserialize<'de> for TiltSpec {
     }
 }
 
-/// Tilt step (deg) of the search over the start tilt for `tilt = "any"` (controllers other
-/// than `global`, which plans its start).
-pub const ANY_TILT_SEARCH_STEP_DEG: f64 = 1.0;
-
 /// The values `choose` accepts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -88,78 +85,6 @@ pub enum ChooseSpec {
     MaxManipulability,
     /// The solution from which the controller's run is best (see [`crate::start_rule`]).
     BestRun,
-}
-
-/// How a run chooses its start configuration.
-#[derive(Debug, Clone, PartialEq)]
-pub enum StartRule {
-    /// Start exactly here (rad / length unit, padded), already checked against the limits.
-    Joints(JointVector),
-    /// The inverse kinematics of the first pose with the tilt at `tilt` (rad) (see
-    /// [`choose_solution`]),
-    /// the solution picked by `choice` among those within the joint limits.
-    InverseKinematics {
-        /// The positioner tilt (rad), within its limits.
-        tilt: f64,
-        /// Which solution.
-        choice: SolutionChoice,
-    },
-    /// `choose = "best_run"`: every solution of the first pose with joint `tilt_joint` held at
-    /// `tilt` (rad) is a candidate, and the one whose run with the controller being run is best
-    /// is kept ([`crate::start_rule::select_start`]). The closed form when the chain has the
-    /// paper's structure, numerical inverse kinematics otherwise.
-    BestRun {
-        /// The positioner tilt (rad), within its limits.
-        tilt: f64,
-        /// The joint (0-based) held at `tilt`: [`TILT_JOINT`] for the closed form, the second
-        /// positioner joint for numerical inverse kinematics.
-        tilt_joint: usize,
-    },
-    /// As `InverseKinematics`, at the tilt (every [`ANY_TILT_SEARCH_STEP_DEG`] within the tilt
-    /// joint's limits) whose chosen solution `choice` prefers; the `global` controller and the
-    /// bound search every tilt instead.
-    AnyTilt {
-        /// Which solution.
-        choice: SolutionChoice,
-    },
-}
-
-impl StartRule {
-    /// The start configuration (rad / length unit, padded) for a path whose first tool pose is
-    /// `first_pose`.
-    ///
-    /// For [`StartRule::InverseKinematics`] this fails with [`crate::Error::Unreachable`] when
-    /// the pose is out of reach at the tilt (saying by how much) and with
-    /// [`crate::Error::NoSolutionWithinLimits`] when no solution fits the joint limits.
-    ///
-    /// [`StartRule::BestRun`] depends on the controller; without one this is its greedy
-    /// candidate, the one with the highest manipulability
-    /// ([`crate::start_rule::greedy_start`]); the planner uses
-    /// [`crate::start_rule::select_start`] instead.
-    pub fn resolve(&self, robot: &Robot, first_pose: &Pose) -> Result<JointVector> {
-        match self {
-            Self::Joints(q) => Ok(*q),
-            Self::InverseKinematics { tilt, choice } => choose_solution(robot, first_pose, *tilt, choice),
-            Self::BestRun { tilt, tilt_joint } => {
-                crate::start_rule::greedy_start(robot, first_pose, *tilt, *tilt_joint)
-            }
-            Self::AnyTilt { choice } => any_tilt_start(robot, first_pose, choice),
-        }
-    }
-
-    /// Whether the start is chosen by the run it gives (`choose = "best_run"`), and so depends
-    /// on the controller.
-    pub fn chosen_by_run(&self) -> bool {
-        matches!(self, Self::BestRun { .. })
-    }
-
-    /// The problem-file field this rule comes from, for messages: `start.joints`, `start.tilt`.
-    pub fn field(&self) -> &'static str {
-        match self {
-            Self::Joints(_) => "start.joints",
-            Self::InverseKinematics { .. } | Self::BestRun { .. } | Self::AnyTilt { .. } => "start.tilt",
-        }
-    }
 }
 
 impl StartSpec {
@@ -229,39 +154,6 @@ impl StartSpec {
             }
         };
         Ok(StartRule::InverseKinematics { tilt, choice })
-    }
-}
-
-/// The start for `tilt = "any"`: the solution `choice` prefers over the tilts every
-/// [`ANY_TILT_SEARCH_STEP_DEG`] within the tilt joint's limits (by manipulability, or by
-/// distance to the `NearestTo` target), or the first tilt's error when no tilt has one.
-fn any_tilt_start(robot: &Robot, first_pose: &Pose, choice: &SolutionChoice) -> Result<JointVector> {
-    let limits = robot.joints[TILT_JOINT].limits;
-    let step = ANY_TILT_SEARCH_STEP_DEG.to_radians();
-    let count = ((limits.max - limits.min) / step).floor() as usize;
-    let score = |q: &JointVector| match choice {
-        SolutionChoice::MaxManipulability => -crate::kinematics::Configuration::new(&robot.chain, q).manipulability(),
-        SolutionChoice::NearestTo(target) => (q - target).rows(0, robot.dof()).norm(),
-    };
-    let mut best: Option<(f64, JointVector)> = None;
-    let mut first_error = None;
-    for i in 0..=count {
-        match choose_solution(robot, first_pose, limits.min + i as f64 * step, choice) {
-            Ok(q) => {
-                let value = score(&q);
-                if best.is_none_or(|(b, _)| value < b) {
-                    best = Some((value, q));
-                }
-            }
-            Err(error) => {
-                first_error.get_or_insert(error);
-            }
-        }
-    }
-    match (best, first_error) {
-        (Some((_, q)), _) => Ok(q),
-        (None, Some(error)) => Err(error),
-        (None, None) => Err(crate::Error::InvalidInput { what: "start.tilt".into(), reason: "the tilt joint has no range".into() }),
     }
 }
 

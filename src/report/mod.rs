@@ -126,7 +126,7 @@ pub struct StepFlags {
     pub acceleration_relaxed: bool,
     /// The task velocity alone needed more than a joint's rate limit.
     pub task_exceeds_rate_limit: bool,
-    /// The Jacobian was singular (`σ_min ≤` [`crate::planner::SINGULAR_TOLERANCE`] `· σ_max`):
+    /// The Jacobian was singular (`σ_min ≤` [`crate::controller::SINGULAR_TOLERANCE`] `· σ_max`):
     /// the lost direction was dropped (pinv, projection) or damped (qp).
     pub singular: bool,
 }

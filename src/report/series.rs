@@ -4,7 +4,7 @@
 use super::{DownhandSeries, JointTrajectory, ReportInput, RunSeries, SmoothedSeries, StepFlags};
 use crate::controller::{StepOutcome, StepStatus};
 use crate::error::{Error, Result};
-use crate::pipeline::{ControllerRun, SmoothedRun};
+use crate::trajectory::{ControllerRun, SmoothedRun};
 use crate::problem::{Origin, Problem};
 use crate::robot::Robot;
 use crate::trajectory::Trajectory;

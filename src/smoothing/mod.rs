@@ -84,14 +84,13 @@
 //! sample named).
 
 mod csv_rows;
-mod failure;
 mod metrics;
 mod path;
 mod time_scaling;
 mod tracking;
 
 pub use csv_rows::{smoothed_csv_header, write_smoothed_csv};
-pub use failure::{
+pub use crate::error::smoothing::{
     LimitKind, RuckigFailure, RuckigProgress, SmoothingFailure, SmoothingStep, ruckig_outcome,
 };
 pub use metrics::{LimitUsage, SmoothingMetrics, point_polyline_distance, smoothing_metrics};

@@ -3,7 +3,6 @@
 use rp_planner::controller::{Controller, QpController, QpSolverKind, StepInput, StepOutcome};
 use rp_planner::kinematics::{Configuration, JointVector};
 use rp_planner::limits::JointLimitSet;
-use rp_planner::planner::seam_and_start;
 use rp_planner::Problem;
 
 /// Clarabel's tolerance when it serves as the reference for the active-set solver.
@@ -31,7 +30,8 @@ pub struct Agreement {
 /// same step with Clarabel at [`REFERENCE_TOLERANCE`] (both otherwise with the problem's
 /// settings). A step either solver could not solve is an error naming it.
 pub fn compare_solvers(problem: &Problem) -> Result<Agreement, String> {
-    let (seam, start) = seam_and_start(problem).map_err(|e| e.to_string())?;
+    let run_problem = problem.run_problem().map_err(|e| e.to_string())?;
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     let mut settings = problem.controller;
     settings.qp.solver = QpSolverKind::ActiveSet;
     let limits = JointLimitSet::new(&problem.robot, &settings.qp.damper());

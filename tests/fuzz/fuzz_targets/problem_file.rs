@@ -8,7 +8,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use rp_planner::controller::build_controller;
-use rp_planner::planner::{follow_seam, seam_and_start};
+use rp_planner::planner::follow_seam;
 use rp_planner::{ControllerKind, JointLimits, Origin, Problem, Seam, Smoother, SmootherSettings};
 
 /// Control steps run per controller.
@@ -30,10 +30,11 @@ fn first_steps(seam: &Seam) -> Option<Seam> {
 }
 
 fn run_a_few_steps(problem: &Problem) {
-    let (seam, start) = match seam_and_start(problem) {
+    let run_problem = match problem.run_problem() {
         Ok(found) => found,
         Err(error) => return assert_one_line(&error),
     };
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     assert!(start.iter().all(|q| q.is_finite()), "start {start:?}");
     let Some(short) = first_steps(seam) else { return };
     let robot = &problem.robot;
@@ -42,9 +43,9 @@ fn run_a_few_steps(problem: &Problem) {
             Ok(controller) => controller,
             Err(error) => return assert_one_line(&error),
         };
-        let trajectory = match follow_seam(robot, &short, &start, controller.as_mut()) {
-            Ok(trajectory) => trajectory,
-            Err(error) => {
+        let trajectory = match follow_seam(robot, &short, &start, controller.as_mut(), &mut |_| {}) {
+            (trajectory, None) => trajectory,
+            (_, Some(error)) => {
                 assert_one_line(&error);
                 continue;
             }

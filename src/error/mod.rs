@@ -1,8 +1,13 @@
-//! The crate's error type.
+//! The crate's error type, at the bottom of the house: it and its payloads ([`reach`],
+//! [`smoothing`], [`tracking`]) are plain data and import nothing above them.
 //!
 //! Errors are for misuse and bad input: a malformed problem file, a joint vector of the wrong
 //! length, an unreachable pose. A solver that stops early is *not* an error; its outcome is a
 //! status carried beside the result.
+
+pub mod reach;
+pub mod smoothing;
+pub mod tracking;
 
 use std::path::PathBuf;
 
@@ -77,7 +82,7 @@ pub enum Error {
 
     /// A tool pose cannot be reached; says by how much.
     #[error("{0}")]
-    Unreachable(crate::ik::OutOfReach),
+    Unreachable(reach::OutOfReach),
 
     /// Inverse kinematics found solutions, but none fits the joint limits, even after shifting
     /// revolute joints by multiples of 2π.
@@ -110,9 +115,9 @@ pub enum Error {
     #[error("smoothing, {step}: {reason}")]
     Smoothing {
         /// Where: setup, a raw sample or an output sample.
-        step: crate::smoothing::SmoothingStep,
+        step: smoothing::SmoothingStep,
         /// Why.
-        reason: crate::smoothing::SmoothingFailure,
+        reason: smoothing::SmoothingFailure,
     },
 
     /// One controller's run of a problem failed at a step, or while smoothing; names the file
@@ -121,15 +126,15 @@ pub enum Error {
     Run {
         /// The problem file, as named in messages.
         file: String,
-        /// The controller that was running.
-        controller: crate::controller::ControllerKind,
+        /// The name of the controller that was running (`qp`).
+        controller: &'static str,
         /// What went wrong.
         error: Box<Error>,
     },
 
     /// The tool strayed from the seam by more than the seam's tracking bound.
     #[error("{0}")]
-    OffSeam(crate::planner::TrackingLoss),
+    OffSeam(tracking::TrackingLoss),
 
     /// Writing to an output stream (not a named file) failed.
     #[error("cannot write {what}")]

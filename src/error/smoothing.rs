@@ -143,12 +143,12 @@ pub enum SmoothingFailure {
         /// The value given.
         value: f64,
     },
-    /// `max_duration / output_period` exceeds [`super::MAX_SMOOTHED_SAMPLES`].
+    /// `max_duration / output_period` exceeds [`crate::smoothing::MAX_SMOOTHED_SAMPLES`].
     #[error("max_duration / output_period = {samples:e} output samples; at most {max:e} are supported")]
     TooManySamples {
         /// `max_duration / output_period`.
         samples: f64,
-        /// [`super::MAX_SMOOTHED_SAMPLES`].
+        /// [`crate::smoothing::MAX_SMOOTHED_SAMPLES`].
         max: f64,
     },
     /// Ruckig reported an error.
