@@ -181,5 +181,6 @@ pub use units::LengthUnit;
 pub use controller::{Controller, ControllerKind, ControllerSettings};
 pub use pipeline::plan;
 pub use run_problem::RunProblem;
-pub use seam::{Seam, TaskMode};
+pub use seam::Seam;
+pub use task::TaskMode;
 pub use trajectory::Trajectory;

@@ -10,32 +10,12 @@
 
 use nalgebra::{Rotation3, Vector3};
 
+pub use crate::task::TaskMode;
 use crate::kinematics::{Pose, rotation_vector};
 
 /// Largest rotation (rad) between two consecutive seam poses: near a half turn the direction
 /// of the slerp is undefined.
 pub const MAX_SEGMENT_ROTATION_RAD: f64 = 179.0 * std::f64::consts::PI / 180.0;
-
-/// Which part of the tool pose a step must achieve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TaskMode {
-    /// Position and full orientation: a 6-D task.
-    Pose,
-    /// Position and approach (torch) axis; the rotation about the torch axis is free: a 5-D task
-    /// with one more degree of redundancy.
-    TorchAxis,
-}
-
-impl TaskMode {
-    /// The task dimension `m` (6 or 5).
-    pub fn dimension(self) -> usize {
-        match self {
-            Self::Pose => 6,
-            Self::TorchAxis => 5,
-        }
-    }
-}
 
 /// Most times the circle's radius may exceed the longer of an arc's two chords: beyond it the
 /// three points are as good as collinear and the circle is ill-conditioned.

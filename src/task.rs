@@ -17,7 +17,27 @@
 use nalgebra::{Vector3, Vector6};
 
 use crate::kinematics::{Configuration, Jacobian, Pose, rotation_vector};
-use crate::seam::TaskMode;
+
+/// Which part of the tool pose a step must achieve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskMode {
+    /// Position and full orientation: a 6-D task.
+    Pose,
+    /// Position and approach (torch) axis; the rotation about the torch axis is free: a 5-D task
+    /// with one more degree of redundancy.
+    TorchAxis,
+}
+
+impl TaskMode {
+    /// The task dimension `m` (6 or 5).
+    pub fn dimension(self) -> usize {
+        match self {
+            Self::Pose => 6,
+            Self::TorchAxis => 5,
+        }
+    }
+}
 
 /// The task of one step: error and Jacobian, stored 6-D with zero rows beyond the task
 /// dimension.

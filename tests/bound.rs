@@ -3,6 +3,10 @@
 //! its lower bound equals an exhaustive enumeration of the grid paths (samples recomputed here
 //! from the closed form, independently of the programme's layers).
 
+mod common;
+
+use common::{shipped};
+
 use std::f64::consts::TAU;
 use std::path::PathBuf;
 
@@ -13,12 +17,6 @@ use rp_planner::global::{BoundSettings, BoundStart, best_possible};
 use rp_planner::ik::{ClosedForm, IkSolutions, TILT_JOINT};
 use rp_planner::problem::Origin;
 use rp_planner::{Problem, plan};
-
-/// A shipped problem.
-fn shipped(name: &str) -> Problem {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name);
-    Problem::from_file(&path).expect("shipped problem is valid")
-}
 
 /// A problem from `text`, as if it were a file in `problems/` (for `robot_file`).
 fn problem_from_text(text: &str) -> Problem {

@@ -7,9 +7,13 @@
 //! is reported up to there, with what blocked it (exit 3). The committed `results/` must be what
 //! `compare --all problems/` writes today, solve times aside.
 
+mod common;
+
+use common::{binary, repository};
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use nalgebra::{Rotation3, Vector3};
 use rp_planner::Problem;
@@ -17,14 +21,6 @@ use rp_planner::Problem;
 const CONTROLLERS: [&str; 3] = ["pinv", "projection", "qp"];
 /// The limit tolerance the report states: 1e-9 of the limit's size (at least of 1).
 const TOLERANCE: f64 = 1e-9;
-
-fn binary() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rp-planner"))
-}
-
-fn repository() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn compare(args: &[&str], dir: &Path) -> Output {
     binary().arg("compare").args(args).current_dir(dir).output().expect("binary runs")

@@ -1,16 +1,16 @@
 //! `rp-planner run`, as a user runs it: the real binary in a temporary directory, its CSV read
 //! back with the csv crate and checked against the limits of the problem file.
 
+mod common;
+
+use common::{binary};
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use rp_planner::Problem;
 use rp_planner::controller::ControllerKind;
 use rp_planner::trajectory::StepRecord;
-
-fn binary() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rp-planner"))
-}
 
 fn problems_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems")

@@ -3,6 +3,8 @@
 
 mod common;
 
+use common::{shipped};
+
 use std::path::PathBuf;
 
 use common::{EXAMPLE1_START, assert_close, paper_robot, rng};
@@ -20,13 +22,6 @@ use rp_planner::problem::Origin;
 use rp_planner::task::Task;
 use rp_planner::report::{RunSeries, RunSummary};
 use rp_planner::{Problem, TaskMode, Trajectory, plan};
-
-fn shipped(name: &str) -> Problem {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("problems")
-        .join(name);
-    Problem::from_file(&path).expect("shipped problem is valid")
-}
 
 /// A problem file beside the shipped ones (so `robot_file` resolves), from text.
 fn problem_from_text(text: &str) -> Problem {

@@ -2,21 +2,15 @@
 //! tracks the seam, reaches close to the plan's own min w (inside the bracket), does better
 //! than the step-by-step QP from the same start tilt, and smooths cheaply.
 
-use std::path::PathBuf;
+mod common;
+
+use common::{min_w, shipped};
+
 
 use rp_planner::controller::ControllerKind;
 use rp_planner::global::plan_global;
 use rp_planner::pipeline::smooth_trajectory;
-use rp_planner::{Problem, Trajectory, plan};
-
-fn shipped(name: &str) -> Problem {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name);
-    Problem::from_file(&path).expect("shipped problem is valid")
-}
-
-fn min_w(trajectory: &Trajectory) -> f64 {
-    trajectory.records.iter().map(|r| r.manipulability).fold(f64::INFINITY, f64::min)
-}
+use rp_planner::plan;
 
 #[test]
 fn global_run_on_example2_is_within_every_limit_and_near_its_plan() {

@@ -8,7 +8,8 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rp_planner::Problem;
 use rp_planner::kinematics::{Pose, rotation_vector};
 use rp_planner::problem::Origin;
-use rp_planner::seam::{Seam, SeamDefect, TaskMode};
+use rp_planner::seam::{Seam, SeamDefect};
+use rp_planner::task::TaskMode;
 
 fn pose(x: f64, y: f64, z: f64, alpha_deg: f64, beta_deg: f64, gamma_deg: f64) -> Pose {
     Pose::from_position_euler(

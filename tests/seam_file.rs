@@ -3,14 +3,12 @@
 
 mod common;
 
+use common::{repository};
+
 use std::path::{Path, PathBuf};
 
 use common::assert_close;
 use rp_planner::Problem;
-
-fn repository() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// A directory holding the paper robot, a problem with `seam_body` as its `[seam]` (speed and
 /// dt added) and, when given, `seam.csv`.

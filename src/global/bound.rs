@@ -24,7 +24,7 @@ use super::programme::{GridPath, StartSamples, solve_grid};
 use crate::error::{Error, Result};
 use crate::ik::TILT_JOINT;
 use crate::run_problem::{RunProblem, StartRule};
-use crate::seam::TaskMode;
+use crate::task::TaskMode;
 
 /// How the bound refines its grid, and the budgets that stop it.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]

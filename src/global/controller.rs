@@ -29,7 +29,7 @@ use crate::kinematics::{Configuration, JointVector};
 use crate::limits::JointLimitSet;
 use crate::planner::follow_seam;
 use crate::run_problem::RunProblem;
-use crate::seam::TaskMode;
+use crate::task::TaskMode;
 use crate::task::Task;
 use crate::trajectory::Trajectory;
 

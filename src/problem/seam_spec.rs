@@ -9,7 +9,8 @@ use super::parse::Checker;
 use crate::error::{Error, Result};
 use crate::kinematics::Pose;
 use crate::robot::Robot;
-use crate::seam::{Seam, SeamDefect, TaskMode, TrackingBounds};
+use crate::seam::{Seam, SeamDefect, TrackingBounds};
+use crate::task::TaskMode;
 
 /// Largest |coordinate| of a seam point (length unit).
 const MAX_COORDINATE: f64 = 1e6;

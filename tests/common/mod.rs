@@ -5,14 +5,37 @@ pub mod limits;
 pub mod solvers;
 pub mod table;
 
+use std::path::PathBuf;
+use std::process::Command;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rp_planner::kinematics::{Chain, DhRow, JointKind};
-use rp_planner::{JointVector, Problem, Robot};
+use rp_planner::{JointVector, Problem, Robot, Trajectory};
 
 /// The paper's start configuration of example 1 (rad), from `shared/paper/NOTES.md`.
 pub const EXAMPLE1_START: [f64; 7] =
     [2.959956816, 0.0, -0.496848139, -1.859838490, -3.019204306, 1.737450142, 0.678483977];
+
+/// The repository's root directory.
+pub fn repository() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The shipped problem `problems/<name>`, read from disk and validated.
+pub fn shipped(name: &str) -> Problem {
+    Problem::from_file(&repository().join("problems").join(name)).expect("shipped problem is valid")
+}
+
+/// The `rp-planner` binary, as a command to add arguments to.
+pub fn binary() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rp-planner"))
+}
+
+/// The smallest manipulability over `trajectory`'s records (length³).
+pub fn min_w(trajectory: &Trajectory) -> f64 {
+    trajectory.records.iter().map(|r| r.manipulability).fold(f64::INFINITY, f64::min)
+}
 
 /// The built-in paper robot.
 pub fn paper_robot() -> Robot {
