@@ -70,8 +70,8 @@
 //! empty, and the step is flagged; otherwise the box contains 0, so the program is always
 //! feasible, and `‖J qd − v̂‖` is reported for every step. As a dense box QP
 //! `min ½ qdᵀH qd + gᵀqd`: `H = w_t JᵀJ + (λ + μ) I`, `g = −w_t Jᵀ v̂ − μ p − α ∇w`; without
-//! active bounds the optimum solves `H qd = −g`. Two solvers: Clarabel (the default; given the
-//! tracking error as a slack variable, its solver built once and its data updated in place),
+//! active bounds the optimum solves `H qd = −g`. Two solvers: Clarabel (the default; given this
+//! dense box QP, its cost scaled by 100, its solver built once and its data updated in place),
 //! or an exact primal active-set method warm-started from the previous step's active set
 //! ([`controller::active_set`]). Each solver status maps to a typed outcome
 //! ([`controller::StepOutcome`]); a step whose QP fails uses the pseudo-inverse step scaled

@@ -1,8 +1,7 @@
 //! The QP controller's program: a tracking term, a diagonal quadratic and a linear term over
 //! the joint rates in a box ([`TrackingQp`]), and the same written as a dense box QP
-//! `min ½ xᵀHx + gᵀx, l ≤ x ≤ u` ([`BoxQp`]), which the active-set solver takes. Clarabel
-//! takes the first form with the tracking error as a slack variable, which keeps the objective
-//! small at the optimum and so its relative gap tolerance meaningful.
+//! `min ½ xᵀHx + gᵀx, l ≤ x ≤ u` ([`BoxQp`]), which both solvers take (Clarabel with the
+//! `[downhand]` row besides, see [`super::clarabel_solver`]).
 //!
 //! Everything is fixed-size ([`MAX_JOINTS`]), padded beyond `dof`; building and evaluating a
 //! program does not touch the heap.

@@ -1,32 +1,46 @@
 //! The program [`TrackingQp`] handed to Clarabel, its data updated in place between steps.
 //!
-//! The tracking error becomes a slack `s = v̂ − J qd`, so that the objective is small at the
-//! optimum (Clarabel's relative gap tolerance then bounds the error in the rates). With
-//! `x = [qd (n); s (m)]`, in Clarabel's form `min ½xᵀPx + qᵀx, Ax + z = b, z ∈ K`:
-//! `P = diag(d, w_t I_m)`, `q = [c; 0]`, `A = [J I_m; I_n 0; −I_n 0]`, `b = [v̂; u; −l]`,
-//! `K = {0}^m × R₊^{2n}`. The solver is built at the first solve, so that its equilibration is
-//! computed from real data, with presolve off and structural zeros kept; every later solve
-//! overwrites the values of `P`, `A`, `q` and `b`. The pattern of `A` is written out
-//! explicitly, every entry of the `J` block included even when it is zero, so that it never
-//! changes.
+//! Clarabel gets the dense box QP of [`TrackingQp::box_qp`] over the `n` rates: in its form
+//! `min ½xᵀPx + qᵀx, Ax + z = b, z ∈ K`, `P = H = w_t JᵀJ + diag(d)` (upper triangle, every
+//! entry stored), `q = g = c − w_t Jᵀv̂`, `A = [I_n; −I_n]`, `b = [u; −l]`, `K = R₊^{2n}`. This
+//! is measured faster than handing it the tracking error as a slack variable (`n + m`
+//! variables, `m` more equality rows: a KKT system of `3n + 2m` rows instead of `3n`) and, at
+//! the same iteration count, more accurate. The box QP's objective carries a large constant
+//! (`−½ w_t ‖v̂‖²` is dropped), so a relative gap says nothing about the rates: Clarabel stops
+//! on the absolute gap (`tolerance`, in cost units) and the feasibility residuals alone, its
+//! relative gap tolerance set to [`RELATIVE_GAP_TOLERANCE`]. The solver is built at the first
+//! solve, with presolve off and structural zeros kept; every later solve overwrites the values
+//! of `P`, `q` and `b` (`A` never changes).
 //!
 //! With `[downhand]` (`downhand = true` at construction) there is one more variable, the
 //! bound's slack `σ ≥ 0` (rad/s, last in `x`, linear cost [`BOUND_PENALTY`], no quadratic
 //! one), and two more rows at the end of the nonnegative cone: `∇θᵀ qd − σ ≤ (θ_max − θ)/dt`
-//! and `−σ ≤ 0`.
+//! and `−σ ≤ 0`; `A`'s entries `∇θ` then change with every step.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT,
-    SolverStatus, SupportedConeT, ZeroConeT,
+    SolverStatus, SupportedConeT,
 };
 
-use super::box_qp::TrackingQp;
+use super::box_qp::{BoxQp, TrackingQp};
 use super::qp::{QpFailure, QpSettings};
 use super::StepOutcome;
 use crate::downhand::BOUND_PENALTY;
 use crate::error::{Error, Result};
 use crate::kinematics::JointVector;
+
+/// Clarabel's relative duality gap tolerance: small enough never to be what stops it (the box
+/// QP's objective value is dominated by a constant, see the module docs).
+pub const RELATIVE_GAP_TOLERANCE: f64 = 1e-14;
+
+/// The factor on the objective handed to Clarabel (`P` and `q` times this; the absolute gap
+/// tolerance too, so that `tolerance` stays in the program's cost units). Clarabel's
+/// homogeneous embedding and regularisation are not scale-invariant: on the shipped problems
+/// 100 takes 4 interior-point iterations where 1 takes 5 and 0.01 six, for the same accuracy
+/// of the rates (measured against the active-set optimum: within 1.5e-2 of the rate limits at
+/// worst, 1.7e-2 unscaled).
+pub const COST_SCALE: f64 = 1e2;
 
 /// Clarabel and the program's data in its format.
 pub struct ClarabelSolver {
@@ -50,17 +64,17 @@ impl std::fmt::Debug for ClarabelSolver {
 }
 
 impl ClarabelSolver {
-    /// A solver for programs of `dof` joints and task dimension `task_dimension`, with the
-    /// downhand row and its slack when `downhand`, and the Clarabel settings of `settings`.
-    pub fn new(dof: usize, task_dimension: usize, downhand: bool, settings: &QpSettings) -> Result<Self> {
-        let (n, m, extra) = (dof, task_dimension, usize::from(downhand));
+    /// A solver for programs of `dof` joints (any task dimension), with the downhand row and
+    /// its slack when `downhand`, and the Clarabel settings of `settings`.
+    pub fn new(dof: usize, downhand: bool, settings: &QpSettings) -> Result<Self> {
+        let (n, extra) = (dof, usize::from(downhand));
         Ok(Self {
             settings: clarabel_settings(settings)?,
-            p: diagonal(n + m + extra),
-            a: constraint_pattern(n, m, extra),
-            q: vec![0.0; n + m + extra],
-            b: vec![0.0; m + 2 * n + 2 * extra],
-            cones: vec![ZeroConeT(m), NonnegativeConeT(2 * n + 2 * extra)],
+            p: upper_triangle(n, extra),
+            a: constraint_pattern(n, extra),
+            q: vec![0.0; n + extra],
+            b: vec![0.0; 2 * n + 2 * extra],
+            cones: vec![NonnegativeConeT(2 * n + 2 * extra)],
             solver: None,
             downhand,
         })
@@ -69,45 +83,33 @@ impl ClarabelSolver {
     /// Solves `qp`: the rate (clamped into the box, which only removes solver round-off), the
     /// outcome and Clarabel's iteration count, or why there is no solution.
     pub fn solve(&mut self, qp: &TrackingQp) -> std::result::Result<(JointVector, StepOutcome, u32), QpFailure> {
-        let (n, m) = (qp.dof, qp.task_dimension);
-        let stride = m + 2 + usize::from(self.downhand);
-        let mut p_changed = false;
-        let mut set_p = |entry: &mut f64, value: f64| {
-            p_changed |= *entry != value;
-            *entry = value;
-        };
+        let n = qp.dof;
+        let BoxQp { hessian, linear, lower, upper, .. } = qp.box_qp();
+        let mut entry = 0;
         for j in 0..n {
-            set_p(&mut self.p.nzval[j], qp.diagonal[j]);
-        }
-        for i in 0..m {
-            set_p(&mut self.p.nzval[n + i], qp.tracking_weight);
-            self.b[i] = qp.target[i];
-        }
-        for j in 0..n {
-            let column = &mut self.a.nzval[j * stride..j * stride + m];
-            for (i, value) in column.iter_mut().enumerate() {
-                *value = qp.jacobian[(i, j)];
+            for i in 0..=j {
+                self.p.nzval[entry] = COST_SCALE * hessian[(i, j)];
+                entry += 1;
             }
-            self.q[j] = qp.linear[j];
-            self.b[m + j] = qp.upper[j];
-            self.b[m + n + j] = -qp.lower[j];
+            self.q[j] = COST_SCALE * linear[j];
+            self.b[j] = upper[j];
+            self.b[n + j] = -lower[j];
         }
         if self.downhand {
             // A program without a row (none configured for this step) leaves the row slack.
             let (gradient, bound) = qp.downhand.map_or((JointVector::zeros(), 0.0), |row| (row.gradient, row.bound));
             for j in 0..n {
-                self.a.nzval[j * stride + m + 2] = gradient[j];
+                self.a.nzval[3 * j + 2] = gradient[j];
             }
-            self.q[n + m] = BOUND_PENALTY;
-            self.b[m + 2 * n] = bound;
-            self.b[m + 2 * n + 1] = 0.0;
+            self.q[n] = COST_SCALE * BOUND_PENALTY;
+            self.b[2 * n] = bound;
+            self.b[2 * n + 1] = 0.0;
         }
         let solver = match &mut self.solver {
             Some(solver) => {
-                // `P` changes only when the rate-change term comes in (or a secondary objective
-                // changes it); updating it costs a KKT refactorisation pass and an allocation.
-                let updated = (if p_changed { solver.update_P(&self.p.nzval) } else { Ok(()) })
-                    .and_then(|()| solver.update_A(&self.a.nzval))
+                let updated = solver
+                    .update_P(&self.p.nzval)
+                    .and_then(|()| if self.downhand { solver.update_A(&self.a.nzval) } else { Ok(()) })
                     .and_then(|()| solver.update_q(&self.q))
                     .and_then(|()| solver.update_b(&self.b));
                 updated.map_err(|_| QpFailure::Setup)?;
@@ -134,7 +136,7 @@ impl ClarabelSolver {
             if !x[j].is_finite() {
                 return Err(QpFailure::NonFiniteSolution);
             }
-            rate[j] = x[j].clamp(qp.lower[j], qp.upper[j]);
+            rate[j] = x[j].clamp(lower[j], upper[j]);
         }
         Ok((rate, outcome, solver.solution.iterations))
     }
@@ -147,8 +149,8 @@ fn clarabel_settings(settings: &QpSettings) -> Result<DefaultSettings<f64>> {
         .presolve_enable(false)
         .input_sparse_dropzeros(false)
         .max_iter(settings.max_iterations)
-        .tol_gap_abs(settings.tolerance)
-        .tol_gap_rel(settings.tolerance)
+        .tol_gap_abs(settings.tolerance * COST_SCALE)
+        .tol_gap_rel(RELATIVE_GAP_TOLERANCE)
         .tol_feas(settings.tolerance)
         .equilibrate_enable(settings.equilibration)
         .iterative_refinement_enable(settings.iterative_refinement)
@@ -176,40 +178,41 @@ fn outcome_of(status: SolverStatus) -> std::result::Result<StepOutcome, QpFailur
     }
 }
 
-/// The pattern of a `size`×`size` diagonal, values 0.
-fn diagonal(size: usize) -> CscMatrix<f64> {
-    CscMatrix::new(size, size, (0..=size).collect(), (0..size).collect(), vec![0.0; size])
-}
-
-/// The pattern of `A = [J I_m; I_n 0; −I_n 0]` ((m + 2n) × (n + m)) with every entry of the
-/// `J` block stored (values 0 for now) and the identity blocks filled in. Column `j < n` holds
-/// rows `0..m` (J), `m + j` (+1) and `m + n + j` (−1); column `n + i` holds row `i` (+1).
-/// With `extra = 1` (downhand) there is one more column, `σ`, and two more rows: column
-/// `j < n` also holds row `m + 2n` (`∇θ_j`, 0 for now), column `n + m` rows `m + 2n` and
-/// `m + 2n + 1` (−1 each).
-fn constraint_pattern(n: usize, m: usize, extra: usize) -> CscMatrix<f64> {
-    let mut colptr = Vec::with_capacity(n + m + extra + 1);
-    let mut rowval = Vec::with_capacity(n * (m + 2 + extra) + m + 2 * extra);
-    let mut nzval = Vec::with_capacity(n * (m + 2 + extra) + m + 2 * extra);
+/// The pattern of `P`: the upper triangle of the first `n` columns, every entry stored
+/// (values 0 for now), and `extra` empty columns (the downhand slack has no quadratic cost).
+fn upper_triangle(n: usize, extra: usize) -> CscMatrix<f64> {
+    let size = n + extra;
+    let mut colptr = Vec::with_capacity(size + 1);
+    let mut rowval = Vec::with_capacity(n * (n + 1) / 2);
     for j in 0..n {
         colptr.push(rowval.len());
-        rowval.extend(0..m);
-        nzval.extend(std::iter::repeat_n(0.0, m));
-        rowval.extend([m + j, m + n + j]);
-        nzval.extend([1.0, -1.0]);
-        rowval.extend(std::iter::repeat_n(m + 2 * n, extra));
-        nzval.extend(std::iter::repeat_n(0.0, extra));
+        rowval.extend(0..=j);
     }
-    for i in 0..m {
+    colptr.extend(std::iter::repeat_n(rowval.len(), extra + 1));
+    let entries = rowval.len();
+    CscMatrix::new(size, size, colptr, rowval, vec![0.0; entries])
+}
+
+/// The pattern of `A = [I_n; −I_n]` (2n × n), values filled in. Column `j` holds rows `j` (+1)
+/// and `n + j` (−1). With `extra = 1` (downhand) there is one more column, `σ`, and two more
+/// rows: column `j` also holds row `2n` (`∇θ_j`, 0 for now; entry `3j + 2`), column `n` rows
+/// `2n` and `2n + 1` (−1 each).
+fn constraint_pattern(n: usize, extra: usize) -> CscMatrix<f64> {
+    let mut colptr = Vec::with_capacity(n + extra + 1);
+    let mut rowval = Vec::with_capacity(n * (2 + extra) + 2 * extra);
+    let mut nzval = Vec::with_capacity(n * (2 + extra) + 2 * extra);
+    for j in 0..n {
         colptr.push(rowval.len());
-        rowval.push(i);
-        nzval.push(1.0);
+        rowval.extend([j, n + j]);
+        nzval.extend([1.0, -1.0]);
+        rowval.extend(std::iter::repeat_n(2 * n, extra));
+        nzval.extend(std::iter::repeat_n(0.0, extra));
     }
     if extra == 1 {
         colptr.push(rowval.len());
-        rowval.extend([m + 2 * n, m + 2 * n + 1]);
+        rowval.extend([2 * n, 2 * n + 1]);
         nzval.extend([-1.0, -1.0]);
     }
     colptr.push(rowval.len());
-    CscMatrix::new(m + 2 * n + 2 * extra, n + m + extra, colptr, rowval, nzval)
+    CscMatrix::new(2 * n + 2 * extra, n + extra, colptr, rowval, nzval)
 }

@@ -21,8 +21,9 @@
 //!
 //! As a box QP `min ½ qdᵀH qd + gᵀqd` ([`BoxQp`]):
 //! `H = w_t JᵀJ + (λ + μ) I`, `g = −w_t Jᵀ v̂ − μ p − α ∇w`. Without active bounds the optimum
-//! solves `H qd = −g`. Two solvers ([`QpSolverKind`]): Clarabel's interior point, or the exact
-//! active-set method of [`super::active_set`], warm-started from the previous step.
+//! solves `H qd = −g`. Two solvers ([`QpSolverKind`]): Clarabel's interior point on this box
+//! QP ([`super::clarabel_solver`]), or the exact active-set method of [`super::active_set`],
+//! warm-started from the previous step.
 //!
 //! With `[downhand]` ([`crate::downhand`]) the program gains the bound's inequality
 //! `∇θᵀ qd − σ ≤ (θ_max − θ)/dt` with a slack `σ ≥ 0` (rad/s, linear cost
@@ -97,12 +98,16 @@ pub struct QpSettings {
     pub acceleration_limits: bool,
     /// Iteration limit of either solver. Default 50.
     pub max_iterations: u32,
-    /// Clarabel's absolute and relative gap and feasibility tolerance. Default 1e-5 (1e-8 takes 5
-    /// iterations instead of 4 and changes no figure of the shipped problems beyond 0.02 in³).
+    /// Clarabel's absolute duality gap tolerance (in the program's cost units) and its
+    /// feasibility tolerance. Default 1e-5: 4 interior-point iterations on the shipped problems,
+    /// rates within 1.5e-2 of the rate limits of the exact optimum (1e-4: 3–4 iterations, rates
+    /// within 1.6e-1; 1e-8: 5–6 iterations, within 6e-3).
     pub tolerance: f64,
-    /// Clarabel's equilibration of the program's data. Default true.
+    /// Clarabel's equilibration of the program's data. Default false: it is computed once,
+    /// from the first step's data, and with it the box QP takes 6 iterations instead of 4.
     pub equilibration: bool,
-    /// Clarabel's iterative refinement of every KKT solve. Default false.
+    /// Clarabel's iterative refinement of every KKT solve. Default false (on: +30 % solve
+    /// time, 4 iterations all the same).
     pub iterative_refinement: bool,
 }
 
@@ -121,7 +126,7 @@ impl Default for QpSettings {
             acceleration_limits: false,
             max_iterations: 50,
             tolerance: 1e-5,
-            equilibration: true,
+            equilibration: false,
             iterative_refinement: false,
         }
     }
@@ -258,7 +263,7 @@ impl QpController {
         let with_downhand = settings.downhand.is_some();
         let backend = match qp.solver {
             QpSolverKind::Clarabel => {
-                Backend::Clarabel(Box::new(ClarabelSolver::new(n, m, with_downhand, &qp)?))
+                Backend::Clarabel(Box::new(ClarabelSolver::new(n, with_downhand, &qp)?))
             }
             QpSolverKind::ActiveSet if with_downhand => {
                 return Err(Error::SolverSetup { reason: DOWNHAND_NEEDS_CLARABEL.to_string() });
