@@ -11,6 +11,7 @@ use nalgebra::DMatrix;
 use rand::Rng;
 use rp_planner::controller::active_set::{ActiveSetFailure, ActiveSetSolver};
 use rp_planner::controller::box_qp::{BoxQp, JointMatrix};
+use rp_planner::controller::clarabel_solver::ClarabelSolver;
 use rp_planner::controller::{
     Controller, ControllerKind, QpController, QpFailure, QpSolverKind, SecondaryObjective, StepInput,
     StepOutcome,
@@ -32,6 +33,7 @@ fn active_set_gives_clarabels_rates_on_every_step_of_the_shipped_problems() {
         eprintln!("{name}: {agreement:?}");
         assert!(agreement.steps >= 400);
         assert!(agreement.worst <= 1e-6, "{name}: {agreement:?}");
+        assert_eq!(agreement.steps_beyond_1e6, 0, "{name}: {agreement:?}");
         assert!(agreement.worst_kkt <= 1e-9, "{name}: {agreement:?}");
         assert_eq!(agreement.reference_failed, 0, "{name}: {agreement:?}");
         assert!(agreement.worst_objective_excess <= 1e-12, "{name}: {agreement:?}");
@@ -230,4 +232,61 @@ fn secondary_objectives_replace_the_manipulability_ascent() {
         &desired,
     );
     assert!(position < 1e-4, "the pull does not cost tracking: {position}");
+}
+
+#[test]
+fn clarabels_iteration_column_is_its_own_count_and_its_limit_a_flagged_fallback() {
+    // At every step in motion the controller's reported iterations are those of a freshly built
+    // Clarabel on the same program (Clarabel has no warm start, so a reused solver must take
+    // exactly as many), and the rate is the same.
+    let problem = shipped("paper_example1.toml");
+    let (seam, start) = seam_and_start(&problem).expect("seam and start");
+    let settings = problem.controller;
+    assert_eq!(settings.qp.solver, QpSolverKind::Clarabel);
+    let limits = JointLimitSet::new(&problem.robot, &settings.qp.damper());
+    let chain = &problem.robot.chain;
+    let mut controller = QpController::new(seam.task(), &settings, limits).expect("builds");
+    let (mut q, mut previous) = (start, JointVector::zeros());
+    let mut counts = std::collections::BTreeMap::new();
+    for k in 0..seam.step_count() {
+        let configuration = Configuration::new(chain, &q);
+        let desired = seam.desired_pose(k + 1);
+        let input = StepInput { chain, configuration: &configuration, previous_rate: &previous, desired: &desired, dt: seam.dt() };
+        let output = controller.step(&input);
+        assert_eq!(output.status.outcome, StepOutcome::Solved, "step {k}");
+        if k > 0 {
+            let mut fresh = ClarabelSolver::new(problem.robot.dof(), false, &settings.qp).expect("builds");
+            let (rate, _, iterations) = fresh.solve(controller.last_program()).expect("solves");
+            assert_eq!(iterations, output.iterations, "step {k}");
+            assert!((rate - output.rate).amax() <= 1e-15, "step {k}");
+            *counts.entry(iterations).or_insert(0) += 1;
+        }
+        q += output.rate * seam.dt();
+        previous = output.rate;
+    }
+    eprintln!("iterations per step in motion: {counts:?}");
+
+    // A limit below what some steps need: those steps fall back, flagged, with no iterations
+    // reported (or are almost solved, when Clarabel's reduced accuracy is met at the limit); the
+    // others report at most the limit per solve (two solves from rest).
+    let text = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/paper_example1.toml")).expect("readable");
+    let origin = rp_planner::Origin::File(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/test.toml"));
+    let limit = 2;
+    assert!(*counts.keys().min().expect("steps") > limit);
+    let limited = Problem::from_text(&format!("{text}\n[controller.qp]\nmax_iterations = {limit}\n"), origin).expect("valid");
+    let trajectory = plan(&limited, ControllerKind::Qp).expect("tracks with fallbacks");
+    let mut fallbacks = 0;
+    for record in trajectory.records.iter().filter(|r| r.status.is_some()) {
+        let status = record.status.expect("filtered");
+        if status.outcome == StepOutcome::Fallback(QpFailure::MaxIterations) {
+            fallbacks += 1;
+            assert_eq!(record.iterations, 0, "step {}", record.step);
+        } else {
+            // At its limit Clarabel reports reduced accuracy when that much is met.
+            assert!(matches!(status.outcome, StepOutcome::Solved | StepOutcome::AlmostSolved), "step {}", record.step);
+            let solves = if record.step == 0 { 2 } else { 1 };
+            assert!((1..=solves * limit).contains(&record.iterations), "step {}: {}", record.step, record.iterations);
+        }
+    }
+    assert!(fallbacks > 0, "some step needs {} iterations", limit + 1);
 }

@@ -412,6 +412,11 @@ struct Tally {
     solver_steps: usize,
     reference_failed: usize,
     solver_differences: Vec<f64>,
+    /// Steps beyond 1e-6 (agreeing within Clarabel's certified error), and the range of the
+    /// condition numbers of the worst step of the problems that have such steps.
+    steps_beyond: usize,
+    worst_condition_beyond: f64,
+    best_condition_beyond: f64,
 }
 
 /// An error must be one line naming the file.
@@ -457,15 +462,24 @@ fn check_problem(generated: &RandomProblem, tally: &mut Tally) -> Result<(), Str
         }
         if kind == ControllerKind::Qp {
             let agreement = common::solvers::compare_solvers(&problem).map_err(|e| format!("solvers: {e}"))?;
-            // The active set is exact on every step and never worse than Clarabel. (Clarabel
-            // itself is not always that accurate on these programs, some of them conditioned
-            // 1e10: how far the two rates differ is reported, not asserted.)
-            if agreement.worst_kkt > 1e-9 || agreement.worst_objective_excess > 1e-12 {
+            // The active set is exact on every step, never worse than Clarabel, and gives
+            // Clarabel's rates: within 1e-6 of the rate limits, or within the error Clarabel
+            // certifies where its Hessian is too ill-conditioned for that (common::solvers).
+            if agreement.worst_kkt > 1e-9
+                || agreement.worst_objective_excess > 1e-12
+                || agreement.worst_over_allowed > 1.0
+                || agreement.reference_failed > 0
+            {
                 return Err(format!("active set and Clarabel disagree: {agreement:?}"));
             }
             tally.worst_solver_difference = tally.worst_solver_difference.max(agreement.worst);
             tally.solver_steps += agreement.steps;
             tally.reference_failed += agreement.reference_failed;
+            tally.steps_beyond += agreement.steps_beyond_1e6;
+            if agreement.worst > 1e-6 {
+                tally.worst_condition_beyond = tally.worst_condition_beyond.max(agreement.worst_condition);
+                tally.best_condition_beyond = tally.best_condition_beyond.min(agreement.worst_condition);
+            }
             tally.solver_differences.push(agreement.worst);
         }
         let again = plan_and_smooth(&problem, kind, true).map_err(|e| format!("{kind}: second run failed: {e}"))?;
@@ -492,7 +506,7 @@ fn keep(generated: &RandomProblem) -> String {
 /// Runs problems from seeds `first..` until `count` valid ones have been checked.
 fn run_batch(first: u64, count: u64) {
     let started = std::time::Instant::now();
-    let mut tally = Tally::default();
+    let mut tally = Tally { best_condition_beyond: f64::INFINITY, ..Tally::default() };
     let mut failures = Vec::new();
     let mut seed = first;
     while (tally.problems + failures.len()) < count as usize {
@@ -512,7 +526,8 @@ fn run_batch(first: u64, count: u64) {
     println!(
         "seeds {first}..{seed}: {} problems ({} seeds without a regular chain skipped), {} controller runs in {:.1} s; \
          {} runs off the seam; smoothed peaks of the limits: velocity {:.3}, acceleration {:.3}, jerk {:.3}; \
-         QP solvers: {} steps, Clarabel failed on {}, rates differ by at most {:.1e} of the rate limits, within 1e-6 on {} of {} problems",
+         QP solvers: {} steps, Clarabel failed on {}, rates differ by at most {:.1e} of the rate limits, within 1e-6 on {} of {} problems; \
+         {} steps beyond 1e-6 but within Clarabel's certified error (worst-step Hessian condition {:.1e} to {:.1e})",
         tally.problems,
         tally.skipped_seeds,
         tally.runs,
@@ -526,6 +541,9 @@ fn run_batch(first: u64, count: u64) {
         tally.worst_solver_difference,
         tally.solver_differences.iter().filter(|&&d| d <= 1e-6).count(),
         tally.solver_differences.len(),
+        tally.steps_beyond,
+        tally.best_condition_beyond,
+        tally.worst_condition_beyond,
     );
     for message in tally.planning_errors.iter().take(5) {
         println!("  {message}");

@@ -67,9 +67,17 @@ impl ClarabelSolver {
     /// A solver for programs of `dof` joints (any task dimension), with the downhand row and
     /// its slack when `downhand`, and the Clarabel settings of `settings`.
     pub fn new(dof: usize, downhand: bool, settings: &QpSettings) -> Result<Self> {
+        Ok(Self::with_clarabel_settings(dof, downhand, clarabel_settings(settings)?))
+    }
+
+    /// The same with Clarabel's own settings, every one of them (for a reference solve). The
+    /// program handed to Clarabel has its cost scaled by [`COST_SCALE`], so an absolute gap
+    /// tolerance is in those units; presolve must be off and structural zeros kept, or the first
+    /// data update fails ([`QpFailure::Setup`]).
+    pub fn with_clarabel_settings(dof: usize, downhand: bool, settings: DefaultSettings<f64>) -> Self {
         let (n, extra) = (dof, usize::from(downhand));
-        Ok(Self {
-            settings: clarabel_settings(settings)?,
+        Self {
+            settings,
             p: upper_triangle(n, extra),
             a: constraint_pattern(n, extra),
             q: vec![0.0; n + extra],
@@ -77,7 +85,7 @@ impl ClarabelSolver {
             cones: vec![NonnegativeConeT(2 * n + 2 * extra)],
             solver: None,
             downhand,
-        })
+        }
     }
 
     /// Solves `qp`: the rate (clamped into the box, which only removes solver round-off), the
