@@ -19,7 +19,7 @@
 //! acceleration bounds forbid it, and those are dropped per joint when they would empty the
 //! box); what cannot be tracked shows up as the task residual `‖J qd − v̂‖`.
 //!
-//! As a box QP `min ½ qdᵀH qd + gᵀqd` ([`BoxQp`]):
+//! As a box QP `min ½ qdᵀH qd + gᵀqd` ([`BoxQp`](super::box_qp::BoxQp)):
 //! `H = w_t JᵀJ + (λ + μ) I`, `g = −w_t Jᵀ v̂ − μ p − α ∇w`. Without active bounds the optimum
 //! solves `H qd = −g`. Two solvers ([`QpSolverKind`]): Clarabel's interior point on this box
 //! QP ([`super::clarabel_solver`]), or the exact active-set method of [`super::active_set`],
