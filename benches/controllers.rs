@@ -23,6 +23,17 @@
 //!   1047-step run 228 ms without, 244 ms with (+7 %). Paired `run` medians of `solve_us`, five
 //!   alternating runs each under the same load: 28.3-29.0 µs without, 48.0-48.8 µs with (1.7×):
 //!   Clarabel takes 8 iterations instead of 5 while the bound is active (6.0 vs 5.7 µs each).
+//! - 2026-12-22 10:50 UTC, load average 4-5 (other sessions' builds), after Clarabel was
+//!   handed the n-variable box QP (cost ×100, absolute gap 1e-5, no equilibration: 4
+//!   iterations): pinv step 6.08 µs, projection 5.32 µs, qp (Clarabel) 19.99 µs (3.76×
+//!   projection), qp_active_set 3.94 µs (0.74×); 400-step runs 4.43 / 5.18 / 14.68 / 3.52 ms.
+//!   The same session's `run` on example 2 (median `solve_us`, three alternating runs):
+//!   projection 5.2 µs, qp on Clarabel 19.9-20.0 µs (3.8×; the slack formulation before it
+//!   25.4-25.5 µs, 4.8-4.9×), qp on the active set 2.7 µs (0.51×).
+//!   A second bench run at 11:22 UTC (load 2.5-3.6, every figure noisier): steps 6.23 / 8.33 /
+//!   31.12 / 4.24 µs (qp 3.74× projection, qp_active_set 0.51×), 400-step runs 4.38 / 5.25 /
+//!   10.28 / 3.51 ms. qp / projection came out 3.7-3.8× in both runs; qp_active_set /
+//!   projection moved between 0.51× and 0.74× with the load.
 
 mod support;
 
