@@ -53,6 +53,9 @@ struct IkReport {
     degenerate: bool,
     /// The joint that parametrises a degenerate family, by name.
     free_joint: Option<String>,
+    /// Why the closed form does not apply, for the `numerical` method.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    closed_form_not_applicable: Option<String>,
     /// Closed-form branches dropped because forward kinematics did not reproduce the pose to
     /// 1e-9 (they occur only at numerically ill-conditioned poses).
     rejected: usize,
@@ -126,7 +129,11 @@ pub fn run(args: &IkArgs) -> anyhow::Result<()> {
     let tilt = args.tilt.to_radians();
     let mut report = match ClosedForm::new(&robot.chain) {
         Ok(solver) => closed_form_report(robot, &solver, &pose, tilt)?,
-        Err(Error::ClosedFormNotApplicable { .. }) => numerical_report(robot, &pose, tilt)?,
+        Err(Error::ClosedFormNotApplicable { reason }) => {
+            let mut report = numerical_report(robot, &pose, tilt)?;
+            report.closed_form_not_applicable = Some(reason);
+            report
+        }
         Err(other) => return Err(other.into()),
     };
     report.position = position;
@@ -179,6 +186,7 @@ fn empty_report(robot: &Robot, method: &'static str) -> IkReport {
         solutions: Vec::new(),
         degenerate: false,
         free_joint: None,
+        closed_form_not_applicable: None,
         rejected: 0,
     }
 }
@@ -269,9 +277,10 @@ fn to_text(robot: &Robot, report: &IkReport) -> String {
         "pose       x {x} y {y} z {z} {unit}, alpha {alpha} beta {beta} gamma {gamma} deg; tilt {} deg",
         report.tilt_deg
     );
-    let method = match report.method {
-        "closed_form" => "closed form, every branch checked by forward kinematics",
-        _ => "numerical (the closed form does not apply to this chain)",
+    let method = match (report.method, &report.closed_form_not_applicable) {
+        ("closed_form", _) => String::from("closed form, every branch checked by forward kinematics"),
+        (_, Some(reason)) => format!("numerical (the closed form does not apply: {reason})"),
+        _ => String::from("numerical (the closed form does not apply to this chain)"),
     };
     let _ = writeln!(out, "method     {method}");
     if let Some(joint) = &report.free_joint {

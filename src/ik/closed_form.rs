@@ -35,9 +35,11 @@ use nalgebra::{IsometryMatrix3, Vector3};
 
 use super::reach::{OutOfReach, ReachFailure};
 use super::solution::{Branch, ElbowBranch, IkSolution, IkSolutions, TableRoot, WaistBranch};
-use super::{ORIENTATION_TOLERANCE, POSITION_TOLERANCE, length_scale, pose_error, wrap_angle};
+use super::{ORIENTATION_TOLERANCE, POSITION_TOLERANCE, pose_error, wrap_angle};
 use crate::error::{Error, Result};
-use crate::kinematics::{Chain, Configuration, DhRow, JointKind, JointVector, Pose, manipulability, singular_values};
+use crate::kinematics::{
+    Chain, Configuration, DhRow, JointKind, JointVector, Pose, Transform, equivalent_dh, manipulability, singular_values,
+};
 
 /// The joint (0-based) held at the given tilt: the positioner's tilt, joint 2 of the chain.
 pub const TILT_JOINT: usize = 1;
@@ -63,9 +65,21 @@ const TANGENT_TOLERANCE: f64 = 1e-12;
 
 /// The closed-form solver of one chain with the structure of the paper's robot–positioner
 /// chain. Building it checks the structure once; solving is allocation-free for regular poses.
+///
+/// The structure is checked on the chain's standard DH table when it is one, and otherwise
+/// (or when that table fails only through its tool frame) on the standard-DH table
+/// equivalent to its joint axes ([`equivalent_dh`]): a URDF chain, a modified-DH table, a
+/// base or tool offset of any kind. The solver then works on that table, the target carried
+/// into its frames (`B⁻¹ T E⁻¹`), and checks and scores every solution on the chain itself.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedForm {
     chain: Chain,
+    /// The seven standard DH rows the solver works on.
+    rows: [DhRow; 7],
+    /// `s_i = ±1`: the DH variable of joint `i` is `s_i q_i`.
+    signs: [f64; 7],
+    /// `B⁻¹` and `E⁻¹` of the equivalent table, `None` when both are the identity.
+    frames: Option<(Transform, Transform)>,
     /// `Tz(d1) Rx(α1)`: row 1 without its joint rotation.
     table_fixed: IsometryMatrix3<f64>,
     /// `sin α6` (±1): which way the wrist pitch turns the approach axis.
@@ -75,7 +89,7 @@ pub struct ClosedForm {
     a5: f64,
     a6: f64,
     d7: f64,
-    /// The chain's length scale (sum of |a| and |d|, at least 1).
+    /// The table's length scale (sum of |a| and |d|, at least 1).
     scale: f64,
     /// What each solution carries.
     metrics: Metrics,
@@ -99,43 +113,58 @@ pub fn closed_form_ik(chain: &Chain, pose: &Pose, tilt: f64) -> Result<IkSolutio
 }
 
 impl ClosedForm {
-    /// The solver for `chain`, or [`Error::ClosedFormNotApplicable`] naming the first row that
-    /// differs from the required structure: seven revolute joints with, 1-based,
-    /// `a1 = 0`; joint 2 (the tilt) anything; `a3 = 0`, `α3 = ±90°`; `α4 = α5 = 0`,
+    /// The solver for `chain`, or [`Error::ClosedFormNotApplicable`] saying in one line why its
+    /// structure differs from the required one: seven revolute joints whose standard DH table
+    /// (the chain's own, or the one equivalent to its joint axes, see [`equivalent_dh`]) has,
+    /// 1-based, `a1 = 0`; joint 2 (the tilt) anything; `a3 = 0`, `α3 = ±90°`; `α4 = α5 = 0`,
     /// `d4 = d5 = 0`, `a4, a5 ≠ 0`; `d6 = 0`, `α6 = ±90°`; `a7 = 0`, `α7 = 0`. Joint-angle
-    /// offsets and the other lengths are free.
+    /// offsets and the other lengths are free; the equivalent table has `a7 = α7 = 0` by
+    /// construction, so any tool offset after the last joint is.
     pub fn new(chain: &Chain) -> Result<Self> {
         let fail = |reason: String| Error::ClosedFormNotApplicable { reason };
-        let rows = chain.dh_rows().ok_or_else(|| {
-            fail(String::from("it is not a standard DH table with the tool at its last frame (a modified-DH table, a URDF chain or a tool offset off the last z axis)"))
-        })?;
-        if rows.len() != 7 {
-            return Err(fail(format!("it has {} joints, the structure has 7", rows.len())));
+        if chain.dof() != 7 {
+            return Err(fail(format!("it has {} joints, the structure has 7", chain.dof())));
         }
-        if let Some(i) = rows.iter().position(|r| r.kind != JointKind::Revolute) {
+        if let Some(i) = (0..7).position(|i| chain.kind(i) != JointKind::Revolute) {
             return Err(fail(format!("joint {} is prismatic, all seven must be revolute", i + 1)));
         }
-        let scale = length_scale(chain);
-        let zero_length = |value: f64| value.abs() <= STRUCTURE_TOLERANCE * scale;
-        let zero_twist = |row: &DhRow| wrap_angle(row.alpha).abs() <= STRUCTURE_TOLERANCE;
-        let right_twist = |row: &DhRow| row.alpha.cos().abs() <= STRUCTURE_TOLERANCE;
-        let checks: [(bool, &str); 10] = [
-            (zero_length(rows[0].a), "a1 must be 0 (the table axis carries no link length)"),
-            (zero_length(rows[2].a), "a3 must be 0"),
-            (right_twist(&rows[2]), "alpha3 must be +-90 deg (waist perpendicular to the robot base axis)"),
-            (zero_twist(&rows[3]) && zero_twist(&rows[4]), "alpha4 and alpha5 must be 0 (parallel shoulder, elbow and wrist-pitch axes)"),
-            (zero_length(rows[3].d) && zero_length(rows[4].d), "d4 and d5 must be 0 (a planar arm)"),
-            (!zero_length(rows[3].a) && !zero_length(rows[4].a), "a4 and a5 must not be 0"),
-            (zero_length(rows[5].d), "d6 must be 0"),
-            (right_twist(&rows[5]), "alpha6 must be +-90 deg"),
-            (zero_length(rows[6].a), "a7 must be 0"),
-            (zero_twist(&rows[6]), "alpha7 must be 0 (approach axis along the roll axis)"),
-        ];
-        if let Some((_, reason)) = checks.iter().find(|(ok, _)| !ok) {
-            return Err(fail((*reason).to_string()));
+        // The chain's own table first: for it the solver is exactly today's, no frames.
+        let own_reason = match chain.dh_rows() {
+            Some(rows) => match check_structure(rows, chain.length_scale()) {
+                Ok(()) => return Ok(Self::build(chain, rows, [1.0; 7], None, chain.length_scale())),
+                Err(reason) => Some(reason),
+            },
+            None => None,
+        };
+        let equivalent = equivalent_dh(chain);
+        let rows = equivalent.rows();
+        let scale = table_scale(rows);
+        if let Err(reason) = check_structure(rows, scale) {
+            // A standard table is refused with its own row's reason, in the user's numbering.
+            return Err(fail(own_reason.unwrap_or_else(|| format!("{reason}, in the standard DH table equivalent to its joint axes"))));
         }
-        Ok(Self {
+        let misfit = table_misfit(chain, &equivalent);
+        if misfit > REPRODUCTION_TOLERANCE * scale {
+            return Err(fail(format!(
+                "the standard DH table equivalent to its joint axes reproduces its forward kinematics only to {misfit:.1e} length units (nearly but not exactly parallel axes)"
+            )));
+        }
+        let mut signs = [1.0; 7];
+        signs.copy_from_slice(equivalent.signs());
+        let identity = Transform::identity();
+        let frames = (equivalent.base != identity || equivalent.tool != identity)
+            .then(|| (equivalent.base.inverse(), equivalent.tool.inverse()));
+        Ok(Self::build(chain, rows, signs, frames, scale))
+    }
+
+    fn build(chain: &Chain, rows: &[DhRow], signs: [f64; 7], frames: Option<(Transform, Transform)>, scale: f64) -> Self {
+        let mut stored = [rows[0]; 7];
+        stored.copy_from_slice(rows);
+        Self {
             chain: chain.clone(),
+            rows: stored,
+            signs,
+            frames,
             table_fixed: rows[0].transform(-rows[0].theta_offset),
             sin_alpha6: rows[5].alpha.sin().signum(),
             a4: rows[3].a,
@@ -144,7 +173,12 @@ impl ClosedForm {
             d7: rows[6].d,
             scale,
             metrics: Metrics::default(),
-        })
+        }
+    }
+
+    /// The standard DH rows the solver works on (the chain's own or its equivalent table's).
+    pub fn rows(&self) -> &[DhRow] {
+        &self.rows
     }
 
     /// The same solver, with each solution carrying `metrics`.
@@ -172,12 +206,13 @@ impl ClosedForm {
     /// solved branch failed the forward-kinematics check ([`IkSolutions::rejected`]).
     pub fn solve_into(&self, pose: &Pose, tilt: f64, out: &mut IkSolutions) -> Result<()> {
         out.clear();
-        let mut search = Search { pose, tilt, out, closest: None };
-        let fixed = self.table_fixed * self.rows()[TILT_JOINT].transform(tilt);
+        let table_pose = self.in_table_frames(pose);
+        let mut search = Search { pose: &table_pose, target: pose, tilt: self.signs[TILT_JOINT] * tilt, out, closest: None };
+        let fixed = self.table_fixed * self.rows[TILT_JOINT].transform(search.tilt);
         let n = fixed.rotation * Vector3::z();
         let k = fixed.translation.vector.cross(&n);
-        let a = pose.approach();
-        let m = a.cross(&pose.position);
+        let a = table_pose.approach();
+        let m = a.cross(&table_pose.position);
         let big_a = n.x * m.x + n.y * m.y - k.x * a.x - k.y * a.y;
         let big_b = n.x * m.y - n.y * m.x + k.y * a.x - k.x * a.y;
         let big_k = k.z * a.z - n.z * m.z;
@@ -200,7 +235,7 @@ impl ClosedForm {
             }
             let phi = big_b.atan2(big_a);
             let delta = (big_k / r).clamp(-1.0, 1.0).acos();
-            let offset = self.rows()[0].theta_offset;
+            let offset = self.rows[0].theta_offset;
             self.solve_table_angle(&mut search, phi + delta - offset, TableRoot::Plus);
             if delta > TANGENT_TOLERANCE && PI - delta > TANGENT_TOLERANCE {
                 self.solve_table_angle(&mut search, phi - delta - offset, TableRoot::Minus);
@@ -216,19 +251,26 @@ impl ClosedForm {
     /// cannot reach at all.
     pub fn solve_with_table_angle(&self, pose: &Pose, tilt: f64, q1: f64, out: &mut IkSolutions) -> Result<()> {
         out.clear();
-        let mut search = Search { pose, tilt, out, closest: None };
-        self.solve_table_angle(&mut search, q1, TableRoot::Free);
+        let table_pose = self.in_table_frames(pose);
+        let mut search = Search { pose: &table_pose, target: pose, tilt: self.signs[TILT_JOINT] * tilt, out, closest: None };
+        self.solve_table_angle(&mut search, self.signs[0] * q1, TableRoot::Free);
         search.finish()
     }
 
-    /// The chain's standard DH rows (checked to exist when the solver was built).
-    fn rows(&self) -> &[DhRow] {
-        self.chain.dh_rows().unwrap_or_default()
+    /// `pose` as the pose of the table's last frame in its frame 0: `B⁻¹ T E⁻¹`.
+    fn in_table_frames(&self, pose: &Pose) -> Pose {
+        match &self.frames {
+            None => *pose,
+            Some((base_inverse, tool_inverse)) => {
+                let target = Transform::from_parts(pose.position.into(), pose.rotation);
+                Pose::from_frame(&(base_inverse * target * tool_inverse))
+            }
+        }
     }
 
-    /// Steps 2–5 for one table angle `q1` (rad).
+    /// Steps 2–5 for one table angle `q1` (rad; here and below the DH variables `s_i q_i`).
     fn solve_table_angle(&self, search: &mut Search<'_>, q1: f64, table: TableRoot) {
-        let rows = self.rows();
+        let rows = &self.rows;
         let base = rows[0].transform(q1) * rows[TILT_JOINT].transform(search.tilt);
         let point = base.inverse_transform_point(&search.pose.position.into());
         let approach = base.rotation.inverse() * search.pose.approach();
@@ -259,7 +301,7 @@ impl ClosedForm {
     /// Steps 3–5 for the table and waist angles `[q1, q3]` (rad), both elbow branches; `base` is
     /// frame 2 at `q1` and the tilt.
     fn solve_waist_angle(&self, search: &mut Search<'_>, base: &IsometryMatrix3<f64>, [q1, q3]: [f64; 2], branch: BranchSoFar) {
-        let rows = self.rows();
+        let rows = &self.rows;
         let pose = search.pose;
         let waist = base * rows[2].transform(q3);
         let point = waist.inverse_transform_point(&pose.position.into()).coords;
@@ -299,12 +341,12 @@ impl ClosedForm {
             let mut q = JointVector::zeros();
             let angles = [q1, search.tilt, q3, theta4, theta5, theta6, theta7];
             for (i, (value, row)) in angles.iter().zip(rows).enumerate() {
-                // q1, the tilt and q3 are joint values already; the rest are DH angles.
+                // q1, the tilt and q3 are DH variables already; the rest are DH angles.
                 let offset = if i < 3 { 0.0 } else { row.theta_offset };
-                q[i] = wrap_angle(value - offset);
+                q[i] = wrap_angle(self.signs[i] * (value - offset));
             }
             let full = Branch { table: branch.table, waist: branch.waist, elbow };
-            self.verify_and_push(pose, q, full, search.out);
+            self.verify_and_push(search.target, q, full, search.out);
         }
     }
 
@@ -333,9 +375,71 @@ impl ClosedForm {
     }
 }
 
+/// A chain's tool frame may differ from the table's by at most this times the table's length
+/// scale (length unit; rotations as the matching fraction of a radian) for the table to stand
+/// for it.
+const REPRODUCTION_TOLERANCE: f64 = 1e-11;
+
+/// Configurations (rad) at which a table is compared with its chain.
+const PROBE_CONFIGURATIONS: [[f64; 7]; 3] = [
+    [0.0; 7],
+    [0.7, -1.1, 2.3, -0.4, 1.9, -2.8, 0.9],
+    [-2.2, 0.5, -1.3, 2.9, -0.8, 1.4, -2.5],
+];
+
+/// The largest difference between `chain`'s tool frame and `table`'s over
+/// [`PROBE_CONFIGURATIONS`] (length unit; rotation-matrix entries times the table's scale).
+fn table_misfit(chain: &Chain, table: &crate::kinematics::EquivalentDh) -> f64 {
+    let scale = table_scale(table.rows());
+    PROBE_CONFIGURATIONS
+        .iter()
+        .map(|q| {
+            let mut padded = JointVector::zeros();
+            padded.as_mut_slice()[..7].copy_from_slice(q);
+            let (a, b) = (Configuration::new(chain, &padded), table.tool_frame(&padded));
+            let tool = a.frames().tool();
+            let position = (tool.translation.vector - b.translation.vector).norm();
+            let rotation = (tool.rotation.matrix() - b.rotation.matrix()).abs().max() * scale;
+            position.max(rotation)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Sum of `|a| + |d|` over `rows`, at least 1 (length unit).
+fn table_scale(rows: &[DhRow]) -> f64 {
+    rows.iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>().max(1.0)
+}
+
+/// Whether seven revolute `rows` have the structure [`ClosedForm::new`] requires; the first
+/// difference as one line otherwise. `scale` (length unit) sets what counts as a zero length.
+fn check_structure(rows: &[DhRow], scale: f64) -> std::result::Result<(), String> {
+    let zero_length = |value: f64| value.abs() <= STRUCTURE_TOLERANCE * scale;
+    let zero_twist = |row: &DhRow| wrap_angle(row.alpha).abs() <= STRUCTURE_TOLERANCE;
+    let right_twist = |row: &DhRow| row.alpha.cos().abs() <= STRUCTURE_TOLERANCE;
+    let checks: [(bool, &str); 10] = [
+        (zero_length(rows[0].a), "a1 must be 0 (the table axis carries no link length)"),
+        (zero_length(rows[2].a), "a3 must be 0"),
+        (right_twist(&rows[2]), "alpha3 must be +-90 deg (waist perpendicular to the robot base axis)"),
+        (zero_twist(&rows[3]) && zero_twist(&rows[4]), "alpha4 and alpha5 must be 0 (parallel shoulder, elbow and wrist-pitch axes)"),
+        (zero_length(rows[3].d) && zero_length(rows[4].d), "d4 and d5 must be 0 (a planar arm)"),
+        (!zero_length(rows[3].a) && !zero_length(rows[4].a), "a4 and a5 must not be 0"),
+        (zero_length(rows[5].d), "d6 must be 0"),
+        (right_twist(&rows[5]), "alpha6 must be +-90 deg"),
+        (zero_length(rows[6].a), "a7 must be 0"),
+        (zero_twist(&rows[6]), "alpha7 must be 0 (approach axis along the roll axis)"),
+    ];
+    match checks.iter().find(|(ok, _)| !ok) {
+        Some((_, reason)) => Err((*reason).to_string()),
+        None => Ok(()),
+    }
+}
+
 /// One solve in progress: the target, the solutions so far, and the closest miss.
 struct Search<'a> {
+    /// The target as the pose of the table's last frame (see [`ClosedForm::in_table_frames`]).
     pose: &'a Pose,
+    /// The target tool pose of the chain.
+    target: &'a Pose,
     tilt: f64,
     out: &'a mut IkSolutions,
     closest: Option<OutOfReach>,

@@ -11,6 +11,7 @@
 
 mod chain;
 mod configuration;
+mod dh_equivalent;
 mod forward;
 mod hessian;
 mod jacobian;
@@ -21,6 +22,7 @@ mod singular_values;
 
 pub use chain::{Chain, ChainJoint, DhConvention, DhRow, JointKind, Transform, motion};
 pub use configuration::Configuration;
+pub use dh_equivalent::{EquivalentDh, equivalent_dh};
 pub use forward::{Frame, Frames, forward_kinematics};
 pub use hessian::{Hessian, hessian};
 pub use jacobian::{Jacobian, jacobian};
