@@ -162,8 +162,13 @@ fn chains_of_another_structure_are_refused_with_the_reason() {
     assert!(altered(&|r| r[3].a = 0.0).contains("a4 and a5"));
     assert!(altered(&|r| r[5].d = 0.5).contains("d6"));
     assert!(altered(&|r| r[5].alpha = 0.0).contains("alpha6"));
-    assert!(altered(&|r| r[6].a = 0.2).contains("a7"));
-    assert!(altered(&|r| r[6].alpha = 0.3).contains("alpha7"));
+    // a7 and alpha7 only move the tool off the roll axis: the table equivalent to the joint
+    // axes folds them into its tool frame, and the closed form applies.
+    for change in [&(|r: &mut Vec<DhRow>| r[6].a = 0.2) as &dyn Fn(&mut Vec<DhRow>), &|r| r[6].alpha = 0.3] {
+        let mut changed = rows.clone();
+        change(&mut changed);
+        assert!(ClosedForm::new(&Chain::new(&changed).expect("valid chain")).is_ok());
+    }
     let error = closed_form_ik(&Chain::new(&rows[..6]).expect("valid"), &Pose::from_position_euler(Vector3::zeros(), 0.0, 0.0, 0.0), 0.0);
     assert!(matches!(error, Err(Error::ClosedFormNotApplicable { .. })));
 }

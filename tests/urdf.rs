@@ -118,7 +118,7 @@ fn a_modified_dh_table_of_the_paper_robot_has_the_same_kinematics() {
     for value in [pose, jacobian, w, gradient] {
         assert!(value <= TOLERANCE, "{value:e}");
     }
-    assert!(modified.chain.dh_rows().is_none(), "the closed form reads standard rows only");
+    assert!(modified.chain.dh_rows().is_none(), "a modified table is not a standard one (the closed form derives one)");
 }
 
 /// `Trans(xyz) Rz(yaw) Ry(pitch) Rx(roll)`, built from elementary rotations.
@@ -146,8 +146,9 @@ fn a_tool_offset_composes_with_the_last_frame_for_dh_and_urdf_robots() {
             let flange = *forward_kinematics(&plain.chain, &q).tool();
             assert_frames_close(forward_kinematics(&robot.chain, &q).tool(), &(flange * expected), 1e-12, "tool");
         }
-        let closed_form = rp_planner::ik::ClosedForm::new(&robot.chain);
-        assert!(closed_form.is_err(), "a tool offset off the roll axis leaves the closed form's structure");
+        // The tool rides on the last link: the closed form still applies (its solutions are
+        // checked against the DH table's in tests/ik_equivalent_dh.rs).
+        assert!(rp_planner::ik::ClosedForm::new(&robot.chain).is_ok(), "a tool offset keeps the closed form's structure");
     }
 }
 
