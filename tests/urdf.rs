@@ -365,3 +365,38 @@ fn the_ur10e_fillet_weld_starts_by_numerical_ik_and_tracks_the_seam() {
         assert!((reached - desired).norm() < 0.01, "step {}: {} mm off", record.step, (reached - desired).norm());
     }
 }
+
+/// `rp-planner ik --json` on a shipped problem file.
+fn ik_json(problem: &str, pose: &str, tilt: &str) -> serde_json::Value {
+    let output = Command::new(env!("CARGO_BIN_EXE_rp-planner"))
+        .args(["ik", "--problem", problem, "--pose", pose, "--tilt", tilt, "--json"])
+        .current_dir(problems_dir())
+        .output()
+        .expect("the binary runs");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    serde_json::from_slice(&output.stdout).expect("JSON")
+}
+
+#[test]
+fn ik_on_the_urdf_cell_uses_the_closed_form_and_gives_the_dh_tables_solutions() {
+    let (pose, tilt) = ("10,3,6,20,-60,10", "15");
+    let (dh, urdf) = (ik_json("rhino_xr3_positioner.toml", pose, tilt), ik_json("rhino_xr3_positioner_urdf.toml", pose, tilt));
+    assert_eq!(urdf["method"], "closed_form");
+    let q = |report: &serde_json::Value| -> Vec<Vec<f64>> {
+        report["solutions"].as_array().expect("solutions").iter().map(|s| {
+            s["q_rad"].as_array().expect("q_rad").iter().map(|v| v.as_f64().expect("number")).collect()
+        }).collect()
+    };
+    let (a, b) = (q(&dh), q(&urdf));
+    assert_eq!(a.len(), 4, "four branches");
+    assert_eq!(a.len(), b.len());
+    for qa in &a {
+        let same = |qb: &Vec<f64>| qa.iter().zip(qb).all(|(x, y)| rp_planner::ik::wrap_angle(x - y).abs() <= 1e-9);
+        assert!(b.iter().any(same), "{qa:?} not among the URDF cell's {b:?}");
+    }
+    // The UR10e cell: numerical, saying why on one line.
+    let ur = ik_json("ur10e_positioner.toml", "100,-50,300,0,180,0", "10");
+    assert_eq!(ur["method"], "numerical");
+    let reason = ur["closed_form_not_applicable"].as_str().expect("a reason");
+    assert!(reason.contains("8 joints") && !reason.contains('\n'), "{reason}");
+}
