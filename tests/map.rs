@@ -302,3 +302,129 @@ fn progress_counts_every_point_once() {
         assert_eq!(counted.into_inner(), problem.map.len(), "{}", problem.map.title);
     }
 }
+
+/// A shipped map file read with its `robot_file` replaced by `robot_file`, its grid coarsened.
+fn shipped_with_robot(name: &str, robot_file: &str, columns: usize, rows: usize) -> MapProblem {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join("maps").join(name);
+    let text = std::fs::read_to_string(&path).expect("shipped");
+    let replaced = text.replacen("robot_file = \"../rhino_xr3_positioner.toml\"", &format!("robot_file = \"{robot_file}\""), 1);
+    assert_ne!(replaced, text, "{name} names the paper's DH robot");
+    let mut problem = MapProblem::from_text(&replaced, rp_planner::problem::Origin::File(path)).expect("valid");
+    problem.map.horizontal.points = columns;
+    problem.map.vertical.points = rows;
+    problem
+}
+
+#[test]
+fn the_paper_cell_as_urdf_maps_like_the_dh_table() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join("maps");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("maps dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml") && std::fs::read_to_string(dir.join(n)).unwrap().contains("../rhino_xr3_positioner.toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 9, "{names:?}");
+    let mut compared = 0;
+    for name in &names {
+        let dh = shipped(name, 11, 9);
+        let urdf = shipped_with_robot(name, "../rhino_xr3_positioner_urdf.toml", 11, 9);
+        assert!(urdf.robot.chain.dh_rows().is_none(), "a URDF chain");
+        let (a, b) = (compute(&dh), compute(&urdf));
+        for point in grid(&a.definition) {
+            let (x, y) = (a.at(point), b.at(point));
+            match (x.reached(), y.reached()) {
+                (Some(x), Some(y)) => {
+                    compared += 1;
+                    assert!(wrapped_distance(&x.q, &y.q, 7) <= 1e-9, "{name} {point:?}: {:?} vs {:?}", x.q, y.q);
+                    assert!((x.q - y.q).rows(0, 7).abs().max() <= 1e-9, "{name} {point:?}: the same turn");
+                    assert!((x.manipulability - y.manipulability).abs() <= 1e-9 * x.manipulability.max(1.0), "{name} {point:?} w");
+                    assert!((x.sigma_min - y.sigma_min).abs() <= 1e-9 * x.sigma_min.max(1.0), "{name} {point:?} sigma_min");
+                    assert_eq!(x.degenerate, y.degenerate, "{name} {point:?}");
+                }
+                (None, None) => {
+                    let label = |o: &PointOutcome| match o {
+                        PointOutcome::Unreachable(u) => u.label(),
+                        PointOutcome::Reachable(_) => "reachable",
+                    };
+                    assert_eq!(label(x), label(y), "{name} {point:?}");
+                }
+                _ => panic!("{name} {point:?}: {x:?} vs {y:?}"),
+            }
+        }
+    }
+    println!("{} maps, {compared} reached points, each equal for the URDF and the DH cell", names.len());
+}
+
+/// `w = sqrt(det(J Jᵀ))` with `J` by central differences of forward kinematics (position
+/// columns; the rotation columns from the difference of rotation matrices), a second method.
+fn w_by_finite_differences(chain: &rp_planner::kinematics::Chain, q: &JointVector) -> f64 {
+    use rp_planner::kinematics::forward_kinematics;
+    let h = 1e-6;
+    let n = chain.dof();
+    let mut j = nalgebra::DMatrix::<f64>::zeros(6, n);
+    for k in 0..n {
+        let (mut plus, mut minus) = (*q, *q);
+        plus[k] += h;
+        minus[k] -= h;
+        let (a, b) = (*forward_kinematics(chain, &plus).tool(), *forward_kinematics(chain, &minus).tool());
+        let dp = (a.translation.vector - b.translation.vector) / (2.0 * h);
+        // ω× = Ṙ Rᵀ.
+        let r = forward_kinematics(chain, q).tool().rotation.matrix().to_owned();
+        let omega = (a.rotation.matrix() - b.rotation.matrix()) / (2.0 * h) * r.transpose();
+        let column = [dp.x, dp.y, dp.z, omega[(2, 1)], omega[(0, 2)], omega[(1, 0)]];
+        for (row, value) in column.iter().enumerate() {
+            j[(row, k)] = *value;
+        }
+    }
+    (&j * j.transpose()).determinant().max(0.0).sqrt()
+}
+
+#[test]
+fn a_map_on_the_ur10e_cell_is_solved_numerically_and_checked_independently() {
+    let problem = shipped("ur10e_xy_table_torch_45.toml", 9, 9);
+    let robot = &problem.robot;
+    assert!(rp_planner::ik::ClosedForm::new(&robot.chain).is_err(), "not the paper's structure");
+    let map = compute(&problem);
+    let reached = check_points(&problem, &map);
+    assert!(reached >= 60, "{reached} of 81 reached");
+    let (reachable, unreachable) = split(&map);
+    for point in sample(&reachable, 6) {
+        let found = map.at(point).reached().expect("reached");
+        let w = w_by_finite_differences(&robot.chain, &found.q);
+        assert!((found.manipulability - w).abs() <= 1e-5 * w, "{point:?}: w {} vs {w} by finite differences", found.manipulability);
+        assert!(!found.degenerate, "the numerical IK does not detect families");
+        // The maximum rule: no solution that independent starts (another generator seed, more
+        // of them) find within the limits has a w much larger than the map's best sample.
+        let (pose, tilt) = map.definition.target(point);
+        let bounds = JointBounds::from_robot(robot).with_fixed(TILT_JOINT, tilt);
+        let settings = NumericalIkSettings { seeds: 48, random_seed: 0xfeed_5eed, ..NumericalIkSettings::default() };
+        let others = rp_planner::ik::numerical_ik_solutions(&robot.chain, &bounds, &pose, &settings);
+        assert!(!others.is_empty(), "{point:?}: independent starts reach it too");
+        let best = others.iter().map(|o| Configuration::new(&robot.chain, &o.q).manipulability()).fold(0.0, f64::max);
+        println!("{point:?}: map w {:.4e}, best of {} independent solutions {best:.4e}", found.manipulability, others.len());
+        assert!(found.manipulability >= 0.8 * best, "{point:?}: map w {} far below {best}", found.manipulability);
+    }
+    for point in sample(&unreachable, 4) {
+        assert!(matches!(map.at(point), PointOutcome::Unreachable(Unreachable::NotFound)), "{point:?}: {:?}", map.at(point));
+        let (pose, tilt) = map.definition.target(point);
+        let bounds = JointBounds::from_robot(robot).with_fixed(TILT_JOINT, tilt);
+        let settings = NumericalIkSettings { seeds: 200, random_seed: 0xfeed_5eed, ..NumericalIkSettings::default() };
+        assert!(!numerical_ik(&robot.chain, &bounds, &pose, None, &settings).converged(), "{point:?} is reachable");
+    }
+    // Thread count: the same numbers.
+    let with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        pool.install(|| compute(&problem))
+    };
+    assert_eq!(with(1), with(2));
+}
+
+#[test]
+fn maps_of_chains_without_the_closed_form_refuse_what_needs_it() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join("maps").join("ur10e_xy_table_torch_45.toml");
+    let text = std::fs::read_to_string(&path).expect("shipped");
+    let with_family = text.replacen("branch = \"max_manipulability\"", "branch = \"max_manipulability\"\nfamily_table_angle = 0.0", 1);
+    let error = MapProblem::from_text(&with_family, rp_planner::problem::Origin::File(path.clone())).expect_err("refused").to_string();
+    assert!(error.contains("map.family_table_angle") && error.contains("8 joints"), "{error}");
+}

@@ -41,13 +41,15 @@ pub const NUMERICAL_SEEDS: usize = 24;
 pub fn choose_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &SolutionChoice) -> Result<JointVector> {
     match ClosedForm::new(&robot.chain) {
         Ok(_) => choose_closed_form_solution(robot, pose, tilt, choice),
-        Err(Error::ClosedFormNotApplicable { .. }) => choose_numerical_solution(robot, pose, tilt, choice),
+        Err(Error::ClosedFormNotApplicable { .. }) => choose_numerical_solution(robot, pose, tilt, choice, true),
         Err(other) => Err(other),
     }
 }
 
-/// The numerical branch of [`choose_solution`].
-fn choose_numerical_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &SolutionChoice) -> Result<JointVector> {
+/// The numerical branch of [`choose_solution`]. When no start converges it fails with
+/// [`Error::InvalidInput`], saying how close the best start came when `explain_miss` (which
+/// costs another round of starts) and only that none converged otherwise.
+pub(crate) fn choose_numerical_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &SolutionChoice, explain_miss: bool) -> Result<JointVector> {
     let tilt_joint = robot.tilt_joint().ok_or_else(|| Error::InvalidInput {
         what: String::from("inverse kinematics"),
         reason: format!("the robot `{}` has no second positioner joint to hold at the tilt", robot.name.escape_debug()),
@@ -60,6 +62,12 @@ fn choose_numerical_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &Sol
         if from_target.converged() {
             found.insert(0, from_target);
         }
+    }
+    if found.is_empty() && !explain_miss {
+        return Err(Error::InvalidInput {
+            what: String::from("inverse kinematics"),
+            reason: format!("no numerical start of {} converged", settings.seeds),
+        });
     }
     if found.is_empty() {
         let best = numerical_ik(&robot.chain, &bounds, pose, None, &settings);

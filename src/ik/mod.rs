@@ -22,7 +22,7 @@ mod reach;
 mod solution;
 
 pub use choose::{NUMERICAL_SEEDS, SolutionChoice, choose_closed_form_solution, choose_solution, choose_solution_with};
-pub(crate) use choose::refine_family_sample;
+pub(crate) use choose::{choose_numerical_solution, refine_family_sample};
 pub use closed_form::{ClosedForm, FAMILY_SAMPLES, Metrics, TILT_JOINT, closed_form_ik};
 pub use limits::{JointBounds, LimitMiss, fit_to_limits};
 pub use numerical::{IkStatus, NumericalIkOutcome, NumericalIkSettings, numerical_ik, numerical_ik_solutions};

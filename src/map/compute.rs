@@ -1,4 +1,7 @@
-//! Solving every grid point of a map through the closed-form fixed-tilt inverse kinematics.
+//! Solving every grid point of a map through the fixed-tilt inverse kinematics: the closed
+//! form where the chain has the paper's structure (a DH table, a URDF, modified DH, tool and
+//! base offsets alike, see [`ClosedForm::new`]), otherwise the numerical inverse kinematics
+//! from [`crate::ik::NUMERICAL_SEEDS`] deterministic starts, the tilt (the second positioner joint) held.
 //!
 //! Points are independent under [`BranchRule::MaxManipulability`] and are solved in parallel,
 //! a few dozen per rayon task. Under [`BranchRule::Continuous`] each point depends on the one
@@ -10,7 +13,10 @@ use rayon::prelude::*;
 
 use super::definition::{BranchRule, MapDefinition};
 use crate::error::{Error, Result};
-use crate::ik::{ClosedForm, IkSolutions, Metrics, OutOfReach, SolutionChoice, choose_solution_with, fit_to_limits};
+use crate::ik::{
+    ClosedForm, IkSolutions, Metrics, OutOfReach, SolutionChoice, choose_numerical_solution, choose_solution_with,
+    fit_to_limits,
+};
 use crate::kinematics::{Configuration, JointVector, Pose, singular_values};
 use crate::robot::Robot;
 
@@ -70,17 +76,21 @@ pub enum Unreachable {
     /// at [`MapDefinition::family_table_angle`], which do not reach the pose: other members
     /// do.
     NotAtFamilyTableAngle,
+    /// The numerical inverse kinematics (for a chain without the closed form) converged from
+    /// none of its [`crate::ik::NUMERICAL_SEEDS`] starts: most likely out of reach.
+    NotFound,
 }
 
 impl Unreachable {
     /// A short word for CSV files: `out_of_reach`, `outside_limits`, `inaccurate`,
-    /// `not_at_table_angle`.
+    /// `not_at_table_angle`, `not_found`.
     pub fn label(&self) -> &'static str {
         match self {
             Self::OutOfReach(_) => "out_of_reach",
             Self::OutsideLimits => "outside_limits",
             Self::Inaccurate => "inaccurate",
             Self::NotAtFamilyTableAngle => "not_at_table_angle",
+            Self::NotFound => "not_found",
         }
     }
 }
@@ -115,11 +125,28 @@ impl ManipulabilityMap {
 }
 
 /// Computes `definition` for `robot`, calling `progress(n)` after each `n` points solved (from
-/// any thread). Fails with [`Error::ClosedFormNotApplicable`] when the robot's chain does not
-/// have the structure of the paper's robot–positioner chain.
+/// any thread). Each point's result depends only on the map, never on the number of threads.
+///
+/// A chain without the closed form is solved numerically; its points are then never
+/// `degenerate` and, the starts sampling a redundant chain's family of solutions, the maximum
+/// rule reports the best sample. Fails with [`Error::InvalidInput`] when such a chain is asked
+/// for a [`MapDefinition::family_table_angle`] or has fewer than two positioner joints.
 pub fn compute_map(robot: &Robot, definition: &MapDefinition, progress: &(dyn Fn(usize) + Sync)) -> Result<ManipulabilityMap> {
-    let solver = ClosedForm::new(&robot.chain)?.with_metrics(Metrics::Manipulability);
-    let evaluator = Evaluator { robot, solver, definition };
+    let method = match ClosedForm::new(&robot.chain) {
+        Ok(solver) => Method::ClosedForm(solver.with_metrics(Metrics::Manipulability)),
+        Err(Error::ClosedFormNotApplicable { reason }) => {
+            let refuse = |what: &str, why: String| Err(Error::InvalidInput { what: what.to_string(), reason: why });
+            if definition.family_table_angle.is_some() {
+                return refuse("map.family_table_angle", format!("needs the closed-form inverse kinematics, which does not apply: {reason}"));
+            }
+            if robot.tilt_joint().is_none() {
+                return refuse("robot", String::from("maps hold the tilt (the second positioner joint) fixed: the robot has none"));
+            }
+            Method::Numerical
+        }
+        Err(other) => return Err(other),
+    };
+    let evaluator = Evaluator { robot, method, definition };
     let points = match &definition.branch {
         BranchRule::MaxManipulability => evaluator.all_independent(progress)?,
         BranchRule::Continuous { reference, q } => evaluator.walk(*reference, q, progress)?,
@@ -130,10 +157,20 @@ pub fn compute_map(robot: &Robot, definition: &MapDefinition, progress: &(dyn Fn
     Ok(ManipulabilityMap { definition: definition.clone(), points, singular_threshold })
 }
 
+/// How grid points are solved.
+// One evaluator per map: the size difference costs nothing.
+#[allow(clippy::large_enum_variant)]
+enum Method {
+    /// The closed form: every solution, then the branch rule's pick.
+    ClosedForm(ClosedForm),
+    /// The numerical inverse kinematics from [`crate::ik::NUMERICAL_SEEDS`] deterministic starts.
+    Numerical,
+}
+
 /// Solves single grid points.
 struct Evaluator<'a> {
     robot: &'a Robot,
-    solver: ClosedForm,
+    method: Method,
     definition: &'a MapDefinition,
 }
 
@@ -141,20 +178,31 @@ impl Evaluator<'_> {
     /// The outcome at `point` under `choice`; `solutions` is a reused buffer.
     fn evaluate(&self, solutions: &mut IkSolutions, point: [usize; 2], choice: &SolutionChoice) -> Result<PointOutcome> {
         let (pose, tilt) = self.definition.target(point);
+        let solver = match &self.method {
+            Method::ClosedForm(solver) => solver,
+            Method::Numerical => {
+                return match choose_numerical_solution(self.robot, &pose, tilt, choice, false) {
+                    Ok(q) => Ok(self.reached(q, false)),
+                    Err(Error::InvalidInput { .. }) => Ok(PointOutcome::Unreachable(Unreachable::NotFound)),
+                    Err(Error::NoSolutionWithinLimits { .. }) => Ok(PointOutcome::Unreachable(Unreachable::OutsideLimits)),
+                    Err(other) => Err(other),
+                };
+            }
+        };
         let (chosen, degenerate) = match self.definition.family_table_angle {
             None => {
-                let chosen = choose_solution_with(&self.solver, solutions, self.robot, &pose, tilt, choice);
+                let chosen = choose_solution_with(solver, solutions, self.robot, &pose, tilt, choice);
                 (chosen, solutions.is_degenerate())
             }
             // Solved once more to learn whether the pose is degenerate before the family is
             // searched, which takes far longer than a solve.
-            Some(q1) => match self.solver.solve_into(&pose, tilt, solutions) {
-                Ok(()) if solutions.free_joint() == Some(0) => match self.family_member(solutions, &pose, tilt, q1, choice) {
+            Some(q1) => match solver.solve_into(&pose, tilt, solutions) {
+                Ok(()) if solutions.free_joint() == Some(0) => match self.family_member(solver, solutions, &pose, tilt, q1, choice) {
                     Err(Error::Unreachable(_)) => return Ok(PointOutcome::Unreachable(Unreachable::NotAtFamilyTableAngle)),
                     chosen => (chosen, true),
                 },
                 _ => {
-                    let chosen = choose_solution_with(&self.solver, solutions, self.robot, &pose, tilt, choice);
+                    let chosen = choose_solution_with(solver, solutions, self.robot, &pose, tilt, choice);
                     (chosen, solutions.is_degenerate())
                 }
             },
@@ -167,20 +215,25 @@ impl Evaluator<'_> {
             Err(Error::InvalidInput { .. }) => return Ok(PointOutcome::Unreachable(Unreachable::Inaccurate)),
             Err(other) => return Err(other),
         };
+        Ok(self.reached(q, degenerate))
+    }
+
+    /// The reached point at `q`, with `w` and σ_min there.
+    fn reached(&self, q: JointVector, degenerate: bool) -> PointOutcome {
         let configuration = Configuration::new(&self.robot.chain, &q);
         let jacobian = configuration.jacobian();
-        Ok(PointOutcome::Reachable(ReachedPoint {
+        PointOutcome::Reachable(ReachedPoint {
             q,
             manipulability: configuration.manipulability(),
             sigma_min: singular_values(jacobian, self.robot.dof()).smallest(),
             degenerate,
-        }))
+        })
     }
 
     /// The member of a degenerate pose's family at table angle `q1` (rad) that `choice`
     /// prefers among those within the joint limits; `solutions` is overwritten.
-    fn family_member(&self, solutions: &mut IkSolutions, pose: &Pose, tilt: f64, q1: f64, choice: &SolutionChoice) -> Result<JointVector> {
-        self.solver.solve_with_table_angle(pose, tilt, q1, solutions)?;
+    fn family_member(&self, solver: &ClosedForm, solutions: &mut IkSolutions, pose: &Pose, tilt: f64, q1: f64, choice: &SolutionChoice) -> Result<JointVector> {
+        solver.solve_with_table_angle(pose, tilt, q1, solutions)?;
         let score = |q: &JointVector| match choice {
             SolutionChoice::MaxManipulability => -Configuration::new(&self.robot.chain, q).manipulability(),
             SolutionChoice::NearestTo(target) => (q - target).rows(0, self.robot.dof()).norm(),

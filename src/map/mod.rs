@@ -2,7 +2,8 @@
 //! §3-3 and Figs. 5–8) or over the tool angle β and the tilt at one tool point (Fig. 9).
 //!
 //! ```text
-//! MapDefinition ─► compute_map: closed-form fixed-tilt IK at every grid point, one solution
+//! MapDefinition ─► compute_map: fixed-tilt IK at every grid point (closed form, or numerical
+//!                  for chains without it), one solution
 //!                  chosen by the branch rule, w and σ_min there ─► ManipulabilityMap
 //!                                                          ├─► write_map_csv  (map.csv)
 //!                                                          └─► render_map_svg (map.svg)

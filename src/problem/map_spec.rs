@@ -172,11 +172,21 @@ impl MapProblem {
         let check = Checker { file: &file };
         let spec: MapFileSpec = parse_toml(text, &file)?;
         let robot = load_robot(spec.robot.as_ref(), spec.robot_file.as_deref(), &origin, check)?;
+        // Chains without the closed form are mapped through the numerical inverse kinematics,
+        // which neither detects a degenerate pose's family nor searches the tilt fast enough.
         if let Err(Error::ClosedFormNotApplicable { reason }) = ClosedForm::new(&robot.chain) {
-            return Err(check.error(
-                "robot",
-                format!("maps use the closed-form inverse kinematics, which does not apply to this chain: {reason}"),
-            ));
+            let needs = |field: &str| {
+                check.error(field, format!("needs the closed-form inverse kinematics, which does not apply to this chain: {reason}"))
+            };
+            if spec.map.family_table_angle.is_some() {
+                return Err(needs("map.family_table_angle"));
+            }
+            if spec.map.downhand.is_some() {
+                return Err(needs("map.downhand"));
+            }
+            if robot.tilt_joint().is_none() {
+                return Err(check.error("robot", "maps hold the positioner tilt (the second positioner joint) fixed, and this robot has fewer than two positioner joints"));
+            }
         }
         let map = spec.map.validate(check, &robot)?;
         let downhand = spec.map.downhand.map(|d| d.validate(check, &robot)).transpose()?;
@@ -192,7 +202,13 @@ impl MapSpec {
         if self.title.trim().is_empty() {
             return Err(check.error("map.title", "must not be empty"));
         }
-        let tilt_limits = robot.joints[TILT_JOINT].limits;
+        // The closed form's tilt is joint 2 by its structure; the numerical one's the second
+        // positioner joint (checked to exist).
+        let tilt_joint = match ClosedForm::new(&robot.chain) {
+            Ok(_) => &robot.joints[TILT_JOINT],
+            Err(_) => &robot.joints[robot.tilt_joint().unwrap_or(TILT_JOINT)],
+        };
+        let tilt_limits = tilt_joint.limits;
         let within_tilt = |field: &str, tilt_deg: f64| {
             let tilt = tilt_deg.to_radians();
             if tilt < tilt_limits.min - 1e-12 || tilt > tilt_limits.max + 1e-12 {
@@ -201,7 +217,7 @@ impl MapSpec {
                     format!(
                         "tilt {} deg is outside the limits of `{}` ({} to {} deg)",
                         show(tilt_deg),
-                        robot.joints[TILT_JOINT].name.escape_debug(),
+                        tilt_joint.name.escape_debug(),
                         show(tilt_limits.min.to_degrees()),
                         show(tilt_limits.max.to_degrees())
                     ),
