@@ -325,7 +325,7 @@ fn the_paper_cell_as_urdf_maps_like_the_dh_table() {
         .collect();
     names.sort();
     assert!(names.len() >= 9, "{names:?}");
-    let mut compared = 0;
+    let (mut compared, mut ties) = (0, 0);
     for name in &names {
         let dh = shipped(name, 11, 9);
         let urdf = shipped_with_robot(name, "../rhino_xr3_positioner_urdf.toml", 11, 9);
@@ -336,11 +336,18 @@ fn the_paper_cell_as_urdf_maps_like_the_dh_table() {
             match (x.reached(), y.reached()) {
                 (Some(x), Some(y)) => {
                     compared += 1;
-                    assert!(wrapped_distance(&x.q, &y.q, 7) <= 1e-9, "{name} {point:?}: {:?} vs {:?}", x.q, y.q);
-                    assert!((x.q - y.q).rows(0, 7).abs().max() <= 1e-9, "{name} {point:?}: the same turn");
                     assert!((x.manipulability - y.manipulability).abs() <= 1e-9 * x.manipulability.max(1.0), "{name} {point:?} w");
-                    assert!((x.sigma_min - y.sigma_min).abs() <= 1e-9 * x.sigma_min.max(1.0), "{name} {point:?} sigma_min");
                     assert_eq!(x.degenerate, y.degenerate, "{name} {point:?}");
+                    if (x.q - y.q).rows(0, 7).abs().max() <= 1e-9 {
+                        assert!((x.sigma_min - y.sigma_min).abs() <= 1e-9 * x.sigma_min.max(1.0), "{name} {point:?} sigma_min");
+                    } else {
+                        // Two solutions of equal w (mirror images of the elbow, say): rounding
+                        // picks one or the other. Both must be solutions of the map's pose.
+                        ties += 1;
+                        let (tool_x, tool_y) = (Configuration::new(&dh.robot.chain, &x.q), Configuration::new(&dh.robot.chain, &y.q));
+                        let (tx, ty) = (tool_x.frames().tool().to_homogeneous(), tool_y.frames().tool().to_homogeneous());
+                        assert!((tx - ty).abs().max() <= 1e-9, "{name} {point:?}: {:?} vs {:?}", x.q, y.q);
+                    }
                 }
                 (None, None) => {
                     let label = |o: &PointOutcome| match o {
@@ -353,7 +360,7 @@ fn the_paper_cell_as_urdf_maps_like_the_dh_table() {
             }
         }
     }
-    println!("{} maps, {compared} reached points, each equal for the URDF and the DH cell", names.len());
+    println!("{} maps, {compared} reached points, each equal for the URDF and the DH cell ({ties} ties of w broken the other way)", names.len());
 }
 
 /// `w = sqrt(det(J Jᵀ))` with `J` by central differences of forward kinematics (position
@@ -394,8 +401,9 @@ fn a_map_on_the_ur10e_cell_is_solved_numerically_and_checked_independently() {
         let w = w_by_finite_differences(&robot.chain, &found.q);
         assert!((found.manipulability - w).abs() <= 1e-5 * w, "{point:?}: w {} vs {w} by finite differences", found.manipulability);
         assert!(!found.degenerate, "the numerical IK does not detect families");
-        // The maximum rule: no solution that independent starts (another generator seed, more
-        // of them) find within the limits has a w much larger than the map's best sample.
+        // The maximum rule: no solution that independent starts (another generator seed, twice
+        // as many, no climbing) find within the limits has a larger w than the map's, which
+        // climbed each of its samples to the local maximum along the self-motion.
         let (pose, tilt) = map.definition.target(point);
         let bounds = JointBounds::from_robot(robot).with_fixed(TILT_JOINT, tilt);
         let settings = NumericalIkSettings { seeds: 48, random_seed: 0xfeed_5eed, ..NumericalIkSettings::default() };
@@ -403,7 +411,7 @@ fn a_map_on_the_ur10e_cell_is_solved_numerically_and_checked_independently() {
         assert!(!others.is_empty(), "{point:?}: independent starts reach it too");
         let best = others.iter().map(|o| Configuration::new(&robot.chain, &o.q).manipulability()).fold(0.0, f64::max);
         println!("{point:?}: map w {:.4e}, best of {} independent solutions {best:.4e}", found.manipulability, others.len());
-        assert!(found.manipulability >= 0.8 * best, "{point:?}: map w {} far below {best}", found.manipulability);
+        assert!(found.manipulability >= 0.99 * best, "{point:?}: map w {} below {best}", found.manipulability);
     }
     for point in sample(&unreachable, 4) {
         assert!(matches!(map.at(point), PointOutcome::Unreachable(Unreachable::NotFound)), "{point:?}: {:?}", map.at(point));

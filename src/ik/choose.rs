@@ -41,15 +41,24 @@ pub const NUMERICAL_SEEDS: usize = 24;
 pub fn choose_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &SolutionChoice) -> Result<JointVector> {
     match ClosedForm::new(&robot.chain) {
         Ok(_) => choose_closed_form_solution(robot, pose, tilt, choice),
-        Err(Error::ClosedFormNotApplicable { .. }) => choose_numerical_solution(robot, pose, tilt, choice, true),
+        Err(Error::ClosedFormNotApplicable { .. }) => choose_numerical_solution(robot, pose, tilt, choice, true, false),
         Err(other) => Err(other),
     }
 }
 
 /// The numerical branch of [`choose_solution`]. When no start converges it fails with
 /// [`Error::InvalidInput`], saying how close the best start came when `explain_miss` (which
-/// costs another round of starts) and only that none converged otherwise.
-pub(crate) fn choose_numerical_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &SolutionChoice, explain_miss: bool) -> Result<JointVector> {
+/// costs another round of starts) and only that none converged otherwise. With `climb`, under
+/// [`SolutionChoice::MaxManipulability`] every solution found is first moved to the local
+/// maximum of `w` along its self-motion ([`climb_manipulability`]).
+pub(crate) fn choose_numerical_solution(
+    robot: &Robot,
+    pose: &Pose,
+    tilt: f64,
+    choice: &SolutionChoice,
+    explain_miss: bool,
+    climb: bool,
+) -> Result<JointVector> {
     let tilt_joint = robot.tilt_joint().ok_or_else(|| Error::InvalidInput {
         what: String::from("inverse kinematics"),
         reason: format!("the robot `{}` has no second positioner joint to hold at the tilt", robot.name.escape_debug()),
@@ -87,7 +96,14 @@ pub(crate) fn choose_numerical_solution(robot: &Robot, pose: &Pose, tilt: f64, c
     let mut closest_miss: Option<LimitMiss> = None;
     for outcome in &found {
         let manipulability = Configuration::new(&robot.chain, &outcome.q).manipulability();
-        match judge.score_q(&outcome.q, manipulability) {
+        let scored = judge.score_q(&outcome.q, manipulability).map(|(score, q)| match choice {
+            SolutionChoice::MaxManipulability if climb => {
+                let (w, q) = climb_manipulability(robot, pose, tilt, q);
+                (-w, q)
+            }
+            _ => (score, q),
+        });
+        match scored {
             Ok((score, q)) if best.is_none_or(|(b, _)| score < b) => best = Some((score, q)),
             Ok(_) => {}
             Err(miss) if closest_miss.is_none_or(|c| miss.excess < c.excess) => closest_miss = Some(miss),
@@ -258,4 +274,57 @@ fn limit_error(robot: &Robot, count: usize, miss: Option<LimitMiss>, rejected: u
         solutions: count,
         closest: format!("the limits of `{}` by {amount}", joint.name.escape_debug()),
     }
+}
+
+/// Largest number of accepted or rejected steps of [`climb_manipulability`].
+const CLIMB_STEPS: usize = 80;
+
+/// `q` (a solution of `pose` with the tilt at `tilt`, within the limits) moved along the
+/// chain's self-motion at that pose to where the manipulability is locally highest: for a
+/// redundant chain solved numerically, whose starts only sample the family of solutions.
+///
+/// Steepest ascent of `w` projected onto the null space of the Jacobian (tilt column removed),
+/// each step pulled back onto the pose by the numerical inverse kinematics started there and
+/// kept only when it converges, stays within the limits and raises `w`; the step length
+/// (rad / length unit) adapts, from 0.05 down to 1e-7. Returns `(w (length³), q)`; `q` itself
+/// when the chain has no self-motion there.
+pub(crate) fn climb_manipulability(robot: &Robot, pose: &Pose, tilt: f64, q: JointVector) -> (f64, JointVector) {
+    let chain = &robot.chain;
+    let Some(tilt_joint) = robot.tilt_joint() else {
+        return (Configuration::new(chain, &q).manipulability(), q);
+    };
+    let bounds = JointBounds::from_robot(robot).with_fixed(tilt_joint, tilt);
+    let settings = NumericalIkSettings { seeds: 1, max_iterations: 30, ..NumericalIkSettings::default() };
+    let n = robot.dof();
+    let (mut q, mut step) = (q, 0.05);
+    let mut configuration = Configuration::new(chain, &q);
+    let (mut w, mut gradient) = configuration.manipulability_and_gradient(chain);
+    for _ in 0..CLIMB_STEPS {
+        if step < 1e-7 {
+            break;
+        }
+        let mut jacobian = *configuration.jacobian();
+        jacobian.column_mut(tilt_joint).fill(0.0);
+        gradient[tilt_joint] = 0.0;
+        let gram: nalgebra::Matrix6<f64> = jacobian * jacobian.transpose();
+        let Some(cholesky) = gram.cholesky() else { break };
+        let along = gradient - jacobian.transpose() * cholesky.solve(&(jacobian * gradient));
+        let norm = along.rows(0, n).norm();
+        if !(norm > 1e-12 * (1.0 + gradient.rows(0, n).norm())) {
+            break;
+        }
+        let trial = q + along * (step / norm);
+        let pulled = numerical_ik(chain, &bounds, pose, Some(&trial), &settings);
+        let next = pulled.converged().then(|| Configuration::new(chain, &pulled.q));
+        match next {
+            Some(next) if next.manipulability() > w => {
+                q = pulled.q;
+                (w, gradient) = next.manipulability_and_gradient(chain);
+                configuration = next;
+                step = (step * 2.0).min(0.5);
+            }
+            _ => step /= 4.0,
+        }
+    }
+    (w, q)
 }

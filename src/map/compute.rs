@@ -181,7 +181,7 @@ impl Evaluator<'_> {
         let solver = match &self.method {
             Method::ClosedForm(solver) => solver,
             Method::Numerical => {
-                return match choose_numerical_solution(self.robot, &pose, tilt, choice, false) {
+                return match choose_numerical_solution(self.robot, &pose, tilt, choice, false, true) {
                     Ok(q) => Ok(self.reached(q, false)),
                     Err(Error::InvalidInput { .. }) => Ok(PointOutcome::Unreachable(Unreachable::NotFound)),
                     Err(Error::NoSolutionWithinLimits { .. }) => Ok(PointOutcome::Unreachable(Unreachable::OutsideLimits)),
