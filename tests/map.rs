@@ -413,6 +413,15 @@ fn a_map_on_the_ur10e_cell_is_solved_numerically_and_checked_independently() {
         println!("{point:?}: map w {:.4e}, best of {} independent solutions {best:.4e}", found.manipulability, others.len());
         assert!(found.manipulability >= 0.99 * best, "{point:?}: map w {} below {best}", found.manipulability);
     }
+    assert!(unreachable.len() <= 2, "{} of 81 not reached", unreachable.len());
+    // Far out (2.3 to 3 m from the table axis) nothing reaches: no start, and no start of 200
+    // from another generator either.
+    let mut far = shipped("ur10e_xy_table_torch_45.toml", 4, 3);
+    (far.map.horizontal.min, far.map.horizontal.max) = (2300.0, 3000.0);
+    let far_map = compute(&far);
+    let (reached_far, unreachable) = split(&far_map);
+    assert!(reached_far.is_empty() && unreachable.len() == 12, "{reached_far:?}");
+    let map = far_map;
     for point in sample(&unreachable, 4) {
         assert!(matches!(map.at(point), PointOutcome::Unreachable(Unreachable::NotFound)), "{point:?}: {:?}", map.at(point));
         let (pose, tilt) = map.definition.target(point);
