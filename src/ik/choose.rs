@@ -310,7 +310,8 @@ pub(crate) fn climb_manipulability(robot: &Robot, pose: &Pose, tilt: f64, q: Joi
         let Some(cholesky) = gram.cholesky() else { break };
         let along = gradient - jacobian.transpose() * cholesky.solve(&(jacobian * gradient));
         let norm = along.rows(0, n).norm();
-        if !(norm > 1e-12 * (1.0 + gradient.rows(0, n).norm())) {
+        // (A NaN norm stops too.)
+        if norm.is_nan() || norm <= 1e-12 * (1.0 + gradient.rows(0, n).norm()) {
             break;
         }
         let trial = q + along * (step / norm);
