@@ -210,15 +210,14 @@ fn rank_orders_standing_then_min_w_then_smoothed_duration() {
     assert_eq!(rank(Standing::Holds, 500.0, Some(20.0)), holds);
 }
 
-/// The paper robot with `a7 = 0.05 in`: the closed form no longer applies.
+/// The paper robot with a wrist bent by 1 deg (`alpha6 = -89 deg`): the closed form no longer
+/// applies.
+/// (An offset after the roll axis, such as `a7`, is a tool offset, which the closed form takes.)
 fn numerical_problem() -> Problem {
-    let robot = builtin_file("rhino_xr3_positioner.toml").expect("shipped");
-    let last = robot.rfind("[[robot.joints]]").expect("joints");
-    let (head, tail) = robot.split_at(last);
-    let tail = tail.replacen("a = 0.0", "a = 0.05", 1);
+    let robot = builtin_file("rhino_xr3_positioner.toml").expect("shipped").replacen("a = 0.35\nalpha = -90.0", "a = 0.35\nalpha = -89.0", 1);
     let seam = builtin_file(EXAMPLE2).expect("shipped");
     let seam = &seam[seam.find("[seam]").expect("[seam]")..];
-    let text = format!("{head}{tail}\n[start]\ntilt = -45.0\nchoose = \"best_run\"\n\n{seam}");
+    let text = format!("{robot}\n[start]\ntilt = -45.0\nchoose = \"best_run\"\n\n{seam}");
     Problem::from_text(&text, Origin::Builtin("test.toml")).expect("valid problem")
 }
 
