@@ -23,6 +23,12 @@
 //! Every branch is checked by forward kinematics against [`POSITION_TOLERANCE`] and
 //! [`ORIENTATION_TOLERANCE`] before it is returned.
 //!
+//! A chain that is not such a standard DH table (a URDF, modified DH, a base offset, a tool
+//! offset off the roll axis) is solved through the standard-DH table equivalent to its joint
+//! axes ([`equivalent_dh`]): `T(q) = B · A_1(s_1 q_1) ⋯ A_7(s_7 q_7) · E`. The steps above run
+//! on that table for the target `B⁻¹ T E⁻¹`, and the joint values come back as `q_i = s_i θ_i`
+//! (offsets removed); the check and the metrics use the chain itself.
+//!
 //! When `A = B = K = 0` (for the paper's chain: tilt 0 and a vertical approach axis, so the
 //! table, waist and wrist-roll axes are parallel) every table angle satisfies step 1: the
 //! solutions form a one-parameter family in `q1`, which is sampled at [`FAMILY_SAMPLES`]

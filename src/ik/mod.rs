@@ -1,9 +1,11 @@
 //! Inverse kinematics: the tool pose → joint vectors.
 //!
 //! - [`closed_form`]: every solution of the paper's robot–positioner chain (and of any chain
-//!   with the same structure) with the positioner tilt fixed, `q2 = C` (the paper's §2, Table 3,
-//!   re-derived), each verified by forward kinematics; the degenerate case, where the solutions
-//!   form a one-parameter family, is detected and sampled.
+//!   with the same structure, however it is written: a standard or modified DH table, a URDF,
+//!   base and tool offsets, recognised through the standard-DH table equivalent to its joint
+//!   axes, [`crate::kinematics::equivalent_dh`]) with the positioner tilt fixed, `q2 = C` (the
+//!   paper's §2, Table 3, re-derived), each verified by forward kinematics; the degenerate
+//!   case, where the solutions form a one-parameter family, is detected and sampled.
 //! - [`numerical`]: damped least squares on the 6-D pose error for any chain, joint limits
 //!   respected, from several seeded starts; the cross-check of the closed form.
 //! - [`limits`]: joint bounds, and fitting revolute angles into their limits by 2π shifts.

@@ -73,7 +73,7 @@ impl EquivalentDh {
 
 /// The standard-DH table equivalent to `chain`, see the module documentation. Exact (to
 /// rounding) for every chain whose consecutive axes are parallel either exactly or not
-/// within [`PARALLEL_TOLERANCE`]; for axes closer than that to parallel the table is only
+/// within 1e-9 rad of parallel; for axes closer than that to parallel the table is only
 /// approximate, and [`EquivalentDh::tool_frame`] tells by how much.
 pub fn equivalent_dh(chain: &Chain) -> EquivalentDh {
     let n = chain.dof();
