@@ -236,3 +236,39 @@ fn a_long_map_draws_no_progress_bar_when_stderr_is_not_a_terminal() {
     succeeded(&output);
     assert!(output.stderr.is_empty(), "stderr: {}", String::from_utf8_lossy(&output.stderr));
 }
+
+#[test]
+fn a_map_of_the_ur10e_urdf_cell_runs_through_the_binary_numerically() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let problems = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems");
+    let text = format!(
+        "robot_file = \"{}\"\n[map]\ntitle = \"UR10e\"\n[map.section]\nfixed = \"z\"\nat = 25.0\n\
+         x = {{ min = -300.0, max = 2600.0, points = 4 }}\ny = {{ min = -300.0, max = 300.0, points = 3 }}\n\
+         orientation = [-90.0, 0.0, 135.0]\ntilt = 10.0\n",
+        problems.join("ur10e_positioner.toml").display()
+    );
+    std::fs::write(dir.path().join("ur.toml"), text).expect("write");
+    let output = run(dir.path(), &["ur.toml", "--out", "out"]);
+    succeeded(&output);
+    let robot = Problem::from_file(&problems.join("ur10e_positioner.toml")).expect("valid").robot;
+    let (header, rows) = read_csv(&dir.path().join("out").join("map.csv"));
+    assert_eq!(rows.len(), 12);
+    let column = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name} in {header:?}"));
+    let (w, status) = (column("manipulability"), column("status"));
+    let mut statuses: Vec<&str> = rows.iter().map(|r| r[status].as_str()).collect();
+    for row in rows.iter().filter(|r| r[status] == "reachable") {
+        let mut q = JointVector::zeros();
+        for k in 0..8 {
+            q[k] = row[2 + k].parse().expect("q");
+        }
+        let configuration = Configuration::new(&robot.chain, &q);
+        assert_eq!(row[w].parse::<f64>().expect("w"), configuration.manipulability());
+        let position = nalgebra::Vector3::new(row[0].parse().expect("x"), row[1].parse().expect("y"), 25.0);
+        assert!((configuration.frames().tool_point() - position).norm() <= 1e-9, "{row:?}");
+        assert_eq!(q[1], 10f64.to_radians(), "the tilt, joint 2 of the UR10e cell");
+    }
+    statuses.sort_unstable();
+    statuses.dedup();
+    // X = 2600 mm is out of the arm's reach (no start converges); the rest is reached.
+    assert_eq!(statuses, ["not_found", "reachable"], "{rows:?}");
+}
