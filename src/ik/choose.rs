@@ -307,8 +307,10 @@ pub(crate) fn climb_manipulability(robot: &Robot, pose: &Pose, tilt: f64, q: Joi
         jacobian.column_mut(tilt_joint).fill(0.0);
         gradient[tilt_joint] = 0.0;
         let gram: nalgebra::Matrix6<f64> = jacobian * jacobian.transpose();
-        let Some(cholesky) = gram.cholesky() else { break };
-        let along = gradient - jacobian.transpose() * cholesky.solve(&(jacobian * gradient));
+        // (An inverse, not a Cholesky factor: a third call site of nalgebra's 6×6 Cholesky
+        // changes how the compiler inlines the one in the manipulability, a hot path.)
+        let Some(inverse) = gram.try_inverse() else { break };
+        let along = gradient - jacobian.transpose() * (inverse * (jacobian * gradient));
         let norm = along.rows(0, n).norm();
         // (A NaN norm stops too.)
         if norm.is_nan() || norm <= 1e-12 * (1.0 + gradient.rows(0, n).norm()) {
