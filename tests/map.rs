@@ -331,6 +331,7 @@ fn the_paper_cell_as_urdf_maps_like_the_dh_table() {
         let urdf = shipped_with_robot(name, "../rhino_xr3_positioner_urdf.toml", 11, 9);
         assert!(urdf.robot.chain.dh_rows().is_none(), "a URDF chain");
         let (a, b) = (compute(&dh), compute(&urdf));
+        assert_eq!(b.numerical_because, None, "{name}: the URDF cell is solved in closed form");
         for point in grid(&a.definition) {
             let (x, y) = (a.at(point), b.at(point));
             match (x.reached(), y.reached()) {
@@ -393,6 +394,7 @@ fn a_map_on_the_ur10e_cell_is_solved_numerically_and_checked_independently() {
     let robot = &problem.robot;
     assert!(rp_planner::ik::ClosedForm::new(&robot.chain).is_err(), "not the paper's structure");
     let map = compute(&problem);
+    assert!(map.numerical_because.as_deref().is_some_and(|r| r.contains("8 joints")), "{:?}", map.numerical_because);
     let reached = check_points(&problem, &map);
     assert!(reached >= 60, "{reached} of 81 reached");
     let (reachable, unreachable) = split(&map);

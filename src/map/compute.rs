@@ -105,6 +105,9 @@ pub struct ManipulabilityMap {
     /// Manipulability (length³) below which a point counts as singular: the map file's, or
     /// [`super::DEFAULT_SINGULAR_FRACTION`] of the robot's length scale cubed.
     pub singular_threshold: f64,
+    /// `None` when the points were solved in closed form; otherwise why the closed form does
+    /// not apply to the chain (one line), the points having been solved numerically.
+    pub numerical_because: Option<String>,
 }
 
 impl ManipulabilityMap {
@@ -132,8 +135,8 @@ impl ManipulabilityMap {
 /// rule reports the best sample. Fails with [`Error::InvalidInput`] when such a chain is asked
 /// for a [`MapDefinition::family_table_angle`] or has fewer than two positioner joints.
 pub fn compute_map(robot: &Robot, definition: &MapDefinition, progress: &(dyn Fn(usize) + Sync)) -> Result<ManipulabilityMap> {
-    let method = match ClosedForm::new(&robot.chain) {
-        Ok(solver) => Method::ClosedForm(solver.with_metrics(Metrics::Manipulability)),
+    let (method, reason) = match ClosedForm::new(&robot.chain) {
+        Ok(solver) => (Method::ClosedForm(solver.with_metrics(Metrics::Manipulability)), None),
         Err(Error::ClosedFormNotApplicable { reason }) => {
             let refuse = |what: &str, why: String| Err(Error::InvalidInput { what: what.to_string(), reason: why });
             if definition.family_table_angle.is_some() {
@@ -142,7 +145,7 @@ pub fn compute_map(robot: &Robot, definition: &MapDefinition, progress: &(dyn Fn
             if robot.tilt_joint().is_none() {
                 return refuse("robot", String::from("maps hold the tilt (the second positioner joint) fixed: the robot has none"));
             }
-            Method::Numerical
+            (Method::Numerical, Some(reason))
         }
         Err(other) => return Err(other),
     };
@@ -154,7 +157,7 @@ pub fn compute_map(robot: &Robot, definition: &MapDefinition, progress: &(dyn Fn
     let singular_threshold = definition
         .singular_threshold
         .unwrap_or_else(|| super::DEFAULT_SINGULAR_FRACTION * robot.length_scale().powi(3));
-    Ok(ManipulabilityMap { definition: definition.clone(), points, singular_threshold })
+    Ok(ManipulabilityMap { definition: definition.clone(), points, singular_threshold, numerical_because: reason })
 }
 
 /// How grid points are solved.
