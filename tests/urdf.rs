@@ -118,7 +118,7 @@ fn a_modified_dh_table_of_the_paper_robot_has_the_same_kinematics() {
     for value in [pose, jacobian, w, gradient] {
         assert!(value <= TOLERANCE, "{value:e}");
     }
-    assert!(modified.chain.dh_rows().is_none(), "the closed form reads standard rows only");
+    assert!(modified.chain.dh_rows().is_none(), "a modified table is not a standard one (the closed form derives one)");
 }
 
 /// `Trans(xyz) Rz(yaw) Ry(pitch) Rx(roll)`, built from elementary rotations.
@@ -146,8 +146,9 @@ fn a_tool_offset_composes_with_the_last_frame_for_dh_and_urdf_robots() {
             let flange = *forward_kinematics(&plain.chain, &q).tool();
             assert_frames_close(forward_kinematics(&robot.chain, &q).tool(), &(flange * expected), 1e-12, "tool");
         }
-        let closed_form = rp_planner::ik::ClosedForm::new(&robot.chain);
-        assert!(closed_form.is_err(), "a tool offset off the roll axis leaves the closed form's structure");
+        // The tool rides on the last link: the closed form still applies (its solutions are
+        // checked against the DH table's in tests/ik_equivalent_dh.rs).
+        assert!(rp_planner::ik::ClosedForm::new(&robot.chain).is_ok(), "a tool offset keeps the closed form's structure");
     }
 }
 
@@ -363,4 +364,39 @@ fn the_ur10e_fillet_weld_starts_by_numerical_ik_and_tracks_the_seam() {
         let desired = seam.desired_pose(record.step).position;
         assert!((reached - desired).norm() < 0.01, "step {}: {} mm off", record.step, (reached - desired).norm());
     }
+}
+
+/// `rp-planner ik --json` on a shipped problem file.
+fn ik_json(problem: &str, pose: &str, tilt: &str) -> serde_json::Value {
+    let output = Command::new(env!("CARGO_BIN_EXE_rp-planner"))
+        .args(["ik", "--problem", problem, "--pose", pose, "--tilt", tilt, "--json"])
+        .current_dir(problems_dir())
+        .output()
+        .expect("the binary runs");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    serde_json::from_slice(&output.stdout).expect("JSON")
+}
+
+#[test]
+fn ik_on_the_urdf_cell_uses_the_closed_form_and_gives_the_dh_tables_solutions() {
+    let (pose, tilt) = ("10,3,6,20,-60,10", "15");
+    let (dh, urdf) = (ik_json("rhino_xr3_positioner.toml", pose, tilt), ik_json("rhino_xr3_positioner_urdf.toml", pose, tilt));
+    assert_eq!(urdf["method"], "closed_form");
+    let q = |report: &serde_json::Value| -> Vec<Vec<f64>> {
+        report["solutions"].as_array().expect("solutions").iter().map(|s| {
+            s["q_rad"].as_array().expect("q_rad").iter().map(|v| v.as_f64().expect("number")).collect()
+        }).collect()
+    };
+    let (a, b) = (q(&dh), q(&urdf));
+    assert_eq!(a.len(), 4, "four branches");
+    assert_eq!(a.len(), b.len());
+    for qa in &a {
+        let same = |qb: &Vec<f64>| qa.iter().zip(qb).all(|(x, y)| rp_planner::ik::wrap_angle(x - y).abs() <= 1e-9);
+        assert!(b.iter().any(same), "{qa:?} not among the URDF cell's {b:?}");
+    }
+    // The UR10e cell: numerical, saying why on one line.
+    let ur = ik_json("ur10e_positioner.toml", "100,-50,300,0,180,0", "10");
+    assert_eq!(ur["method"], "numerical");
+    let reason = ur["closed_form_not_applicable"].as_str().expect("a reason");
+    assert!(reason.contains("8 joints") && !reason.contains('\n'), "{reason}");
 }
