@@ -96,6 +96,7 @@ pub mod seam;
 pub mod task;
 pub mod smoothing;
 pub mod start_rule;
+mod svg;
 pub mod trajectory;
 pub mod units;
 pub mod urdf;

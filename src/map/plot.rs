@@ -4,14 +4,14 @@
 //! the unreachable cells hatched grey, the singular region (`w` below the threshold) filled
 //! red with its boundary drawn bold, axes with units and a title naming the case. A section
 //! in lengths is drawn to scale (one length unit is as long across as up). The axes, ticks and
-//! title come from [`crate::report::svg`].
+//! title come from the crate's SVG primitives (`crate::svg`), shared with the report.
 
 use std::fmt::Write as _;
 
 use super::compute::ManipulabilityMap;
 use super::contour::{Field, GridPoint, IsoLine};
 use super::definition::{BranchRule, GridAxis, MapKind, Quantity};
-use crate::report::svg::{
+use crate::svg::{
     Axis, Frame, HEADER_ROW, LABEL_FONT, ScaleKind, axes, escape, format_fixed, header, nice_step,
     outline, step_decimals, text_width,
 };

@@ -1,9 +1,9 @@
-//! The report's charts, built from a validated [`ReportInput`] with [`super::svg`].
+//! The report's charts, built from a validated [`ReportInput`] with the crate's SVG primitives (`crate::svg`).
 //!
 //! Revolute joints are shown in degrees (deg, deg/s), prismatic ones in the length unit.
 
-use super::svg::{EventRow, EventStrip, Forbidden, Histogram, HistogramSeries, LimitLine, LineChart, ScaleKind, Series};
-use super::{ReportInput, RunSeries, SmoothedSeries, StepFlags, world_frame_index};
+use crate::svg::{EventRow, EventStrip, Forbidden, Histogram, HistogramSeries, LimitLine, LineChart, ScaleKind, Series};
+use super::{ReportInput, RunSeries, SmoothedSeries, StepFlags, nearest_rank_percentile, world_frame_index};
 use crate::kinematics::JointKind;
 use crate::robot::Joint;
 
@@ -110,7 +110,12 @@ impl Charts {
             series: runs
                 .iter()
                 .enumerate()
-                .map(|(i, run)| HistogramSeries { name: &run.controller, color: controller_color(i), values: &commanded[i] })
+                .map(|(i, run)| HistogramSeries {
+                    name: &run.controller,
+                    color: controller_color(i),
+                    values: &commanded[i],
+                    median: median(&commanded[i]),
+                })
                 .collect(),
         }
         .render();
@@ -398,4 +403,11 @@ fn round_label(value: f64) -> String {
     let text = format!("{value:.3}");
     let text = text.trim_end_matches('0').trim_end_matches('.');
     if text == "-0" { "0".to_string() } else { text.to_string() }
+}
+
+/// The nearest-rank median of `values` (as the summary's solve-time median); 0 when empty.
+fn median(values: &[f64]) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    nearest_rank_percentile(&sorted, 50.0)
 }

@@ -3,7 +3,7 @@
 //! whether it held it, and the steps that ended outside it without approaching it.
 
 use super::format::{figure, steps, time};
-use super::svg::{Forbidden, LimitLine, LineChart, ScaleKind, Series};
+use crate::svg::{Forbidden, LimitLine, LineChart, ScaleKind, Series};
 use super::table::{Cell, Row};
 use super::{ReportInput, RunSeries, RunSummary, charts::controller_color};
 use crate::downhand::{DownhandStep, HOLD_TOLERANCE};

@@ -7,7 +7,7 @@ use super::charts::{Charts, controller_color};
 use super::format::{step_ranges, steps};
 use super::narrative::Narrative;
 use super::scene::SceneData;
-use super::svg::escape;
+use crate::svg::escape;
 use super::table::{FigureTable, Row};
 use super::{ReportInput, RunSummary, subtitle, world_frame_index};
 use crate::error::Result;

@@ -11,7 +11,7 @@
 //! happened are built once, in `table` and `narrative`, and only laid out twice), and
 //! [`write_markdown`], [`write_html`] write them atomically.
 //!
-//! The page needs nothing at view time: the charts are inline SVG generated here ([`svg`]), the
+//! The page needs nothing at view time: the charts are inline SVG drawn with the crate's SVG primitives (`crate::svg`), the
 //! 3-D view is a hand-written canvas script (`viewer.js`) fed with frame poses computed here by
 //! [`crate::kinematics::forward_kinematics`], and all data is embedded as JSON.
 //!
@@ -42,7 +42,6 @@ mod scene;
 mod series;
 mod starts;
 mod summary;
-pub mod svg;
 mod table;
 
 use std::path::Path;

@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 
 use super::format::{figure, time};
 use super::markdown::escape;
-use super::svg;
+use crate::svg;
 use crate::robot::Robot;
 use crate::start_rule::{CandidateRun, StartSelection};
 

@@ -129,8 +129,11 @@ pub struct HistogramSeries<'a> {
     pub name: &'a str,
     /// CSS colour.
     pub color: &'a str,
-    /// The values.
+    /// The values (x-axis unit).
     pub values: &'a [f64],
+    /// The values' median (x-axis unit), marked with a dashed line; the caller computes it, so
+    /// that the drawing does not decide which percentile rule a report uses.
+    pub median: f64,
 }
 
 /// Marks at the times of events (flagged control steps), one row per series, against a time
@@ -722,10 +725,7 @@ impl Histogram<'_> {
             );
         }
         for series in &self.series {
-            let mut sorted = series.values.to_vec();
-            sorted.sort_by(f64::total_cmp);
-            let median = super::summary::nearest_rank_percentile(&sorted, 50.0);
-            let px = x_axis.map(median);
+            let px = x_axis.map(series.median);
             let _ = write!(
                 svg,
                 r#"<line class="median" data-series="{}" x1="{px:.1}" y1="{:.1}" x2="{px:.1}" y2="{:.1}" stroke="{}" stroke-width="1.3" stroke-dasharray="4 3"/>"#,
