@@ -62,15 +62,49 @@ pub enum Forbidden {
     Below,
 }
 
-/// A horizontal limit line, drawn dashed with its forbidden side shaded.
+/// A horizontal limit line with its forbidden side hatched. It has a style of its own that no
+/// series has ([`LIMIT_COLOR`], dotted), is drawn above the series, is labelled in the right
+/// margin, where no series can cover the label, and has a "limit" legend entry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LimitLine {
     /// y value, in the chart's display unit.
     pub value: f64,
-    /// Short label drawn at the line's right end ("max 270").
-    pub label: String,
+    /// Which limit ("max"), drawn in the right margin just above the line.
+    pub name: String,
+    /// Its value as text ("270"), drawn in the right margin just below the line.
+    pub value_label: String,
     /// The out-of-bounds side.
     pub forbidden: Forbidden,
+}
+
+/// Colour of limit lines, their labels and their hatching: near-black, which no series uses
+/// (series take the report's controller palette or greys lighter than this).
+pub(crate) const LIMIT_COLOR: &str = "#1b1b1b";
+/// Dash pattern of limit lines: dotted, unlike the solid and `5 3`-dashed series.
+const LIMIT_DASH: &str = "1.5 2.5";
+/// Font size of limit labels (viewBox px).
+const LIMIT_FONT: f64 = 10.0;
+
+/// How a legend entry's sample line is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Stroke {
+    /// A solid line (a series).
+    Solid,
+    /// A dashed line (a variant of a series).
+    Dashed,
+    /// A limit line's style.
+    Limit,
+}
+
+/// One legend entry: a sample line and a name.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct LegendEntry {
+    /// The name shown.
+    pub(crate) name: String,
+    /// CSS colour of the sample line.
+    pub(crate) color: String,
+    /// Its style.
+    pub(crate) stroke: Stroke,
 }
 
 /// A chart of series against a shared x axis.
@@ -349,16 +383,16 @@ pub(crate) struct Frame {
     pub(crate) bottom: f64,
 }
 
-/// Legend entries `(name, colour, dashed)` laid out after the title; returns the SVG and the
-/// number of header rows used.
-pub(crate) fn header(title: &str, legend: &[(String, String, bool)], width: f64) -> (String, usize) {
+/// Legend entries laid out after the title; returns the SVG and the number of header rows
+/// used.
+pub(crate) fn header(title: &str, legend: &[LegendEntry], width: f64) -> (String, usize) {
     let mut svg = format!(
         r#"<text class="title" x="10" y="{:.1}" font-size="{TITLE_FONT}" font-weight="600">{}</text>"#,
         HEADER_ROW - 4.0,
         escape(title)
     );
     let entry_width = |name: &str| 22.0 + text_width(name, LABEL_FONT) + 12.0;
-    let legend_width: f64 = legend.iter().map(|(n, _, _)| entry_width(n)).sum();
+    let legend_width: f64 = legend.iter().map(|e| entry_width(&e.name)).sum();
     let title_end = 10.0 + text_width(title, TITLE_FONT) + 16.0;
     let mut rows = 1;
     let (mut x, mut y) = if title_end + legend_width <= width - 8.0 {
@@ -367,16 +401,20 @@ pub(crate) fn header(title: &str, legend: &[(String, String, bool)], width: f64)
         rows += 1;
         (10.0, 2.0 * HEADER_ROW - 4.0)
     };
-    for (name, color, dashed) in legend {
+    for LegendEntry { name, color, stroke } in legend {
         if x + entry_width(name) > width - 4.0 && x > 10.0 {
             rows += 1;
             x = 10.0;
             y += HEADER_ROW;
         }
-        let dash = if *dashed { r#" stroke-dasharray="4 3""# } else { "" };
+        let style = match stroke {
+            Stroke::Solid => String::from(r#" stroke-width="2.5""#),
+            Stroke::Dashed => String::from(r#" stroke-width="2.5" stroke-dasharray="4 3""#),
+            Stroke::Limit => format!(r#" stroke-width="1.8" stroke-dasharray="{LIMIT_DASH}""#),
+        };
         let _ = write!(
             svg,
-            r#"<g class="legend-entry"><line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}" stroke-width="2.5"{dash}/><text x="{:.1}" y="{:.1}" font-size="{LABEL_FONT}">{}</text></g>"#,
+            r#"<g class="legend-entry"><line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}"{style}/><text x="{:.1}" y="{:.1}" font-size="{LABEL_FONT}">{}</text></g>"#,
             x,
             y - 4.0,
             x + 18.0,
@@ -455,13 +493,17 @@ pub(crate) fn outline(svg: &mut String, frame: Frame, stroke: &str) {
     );
 }
 
+/// Room right of the plot when nothing is drawn there (viewBox px).
+const RIGHT_MARGIN: f64 = 14.0;
+
 /// The plot rectangle for a chart of `size` with `header_rows` header rows, a notes line of
-/// `notes_height` and y labels of up to `label_chars` characters.
-fn plot_frame(size: (f64, f64), header_rows: usize, notes_height: f64, label_chars: usize) -> Frame {
+/// `notes_height`, y labels of up to `label_chars` characters and `right_margin` px right of
+/// the plot.
+fn plot_frame(size: (f64, f64), header_rows: usize, notes_height: f64, label_chars: usize, right_margin: f64) -> Frame {
     Frame {
         left: 24.0 + 8.0 + label_chars as f64 * LABEL_FONT * CHAR_WIDTH + 4.0,
         top: header_rows as f64 * HEADER_ROW + 10.0 + notes_height,
-        right: size.0 - 14.0,
+        right: size.0 - right_margin,
         bottom: size.1 - 40.0,
     }
 }
@@ -552,14 +594,17 @@ fn thinned(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
 impl LineChart<'_> {
     /// The chart as one `<svg>` element.
     pub fn render(&self) -> String {
-        let mut legend: Vec<(String, String, bool)> = Vec::new();
+        let mut legend: Vec<LegendEntry> = Vec::new();
         for series in self.series.iter().filter(|s| !s.dashed) {
-            if !legend.iter().any(|(name, _, _)| name == series.name) {
-                legend.push((series.name.to_string(), series.color.to_string(), false));
+            if !legend.iter().any(|e| e.name == series.name) {
+                legend.push(LegendEntry { name: series.name.to_string(), color: series.color.to_string(), stroke: Stroke::Solid });
             }
         }
         if self.series.iter().any(|s| s.dashed) {
-            legend.push(("smoothed".to_string(), "#777".to_string(), true));
+            legend.push(LegendEntry { name: "smoothed".to_string(), color: "#777".to_string(), stroke: Stroke::Dashed });
+        }
+        if !self.limits.is_empty() {
+            legend.push(LegendEntry { name: "limit".to_string(), color: LIMIT_COLOR.to_string(), stroke: Stroke::Limit });
         }
         let (header_svg, rows) = header(&self.title, &legend, self.size.0);
 
@@ -585,10 +630,13 @@ impl LineChart<'_> {
             (y_lo, y_hi) = (if at_zero(y_lo) { y_lo } else { y_lo - pad }, if at_zero(y_hi) { y_hi } else { y_hi + pad });
         }
         let notes_height = if self.notes.is_empty() { 0.0 } else { NOTE_ROW };
-        let frame0 = plot_frame(self.size, rows, notes_height, 1);
+        // The limit labels' column right of the plot.
+        let label_width = self.limits.iter().flat_map(|l| [&l.name, &l.value_label]).map(|t| text_width(t, LIMIT_FONT)).fold(0.0, f64::max);
+        let right_margin = if self.limits.is_empty() { RIGHT_MARGIN } else { RIGHT_MARGIN.max(label_width + 10.0) };
+        let frame0 = plot_frame(self.size, rows, notes_height, 1, right_margin);
         let y_target = ((frame0.bottom - frame0.top) / Y_TICK_SPACING).round() as usize;
         let y_axis = Axis::new(self.y_scale, y_lo, y_hi, y_target, self.y_scale == ScaleKind::Linear);
-        let frame = plot_frame(self.size, rows, notes_height, y_axis.widest_label());
+        let frame = plot_frame(self.size, rows, notes_height, y_axis.widest_label(), right_margin);
         let y_axis = y_axis.placed(frame.bottom, frame.top);
         let x_target = ((frame.right - frame.left) / X_TICK_SPACING).round() as usize;
         let x_axis = Axis::new(ScaleKind::Linear, x_range.0, x_range.1, x_target, true).placed(frame.left, frame.right);
@@ -598,6 +646,13 @@ impl LineChart<'_> {
         open_svg(&mut svg, &self.id, "line-chart", self.size, &data);
         let clip_id = clip(&mut svg, &self.id, frame);
         svg.push_str(&header_svg);
+        if !self.limits.is_empty() {
+            let _ = write!(
+                svg,
+                r#"<defs><pattern id="{}-hatch" width="6" height="6" patternUnits="userSpaceOnUse" patternTransform="rotate(45)"><line x1="0" y1="0" x2="0" y2="6" stroke="{LIMIT_COLOR}" stroke-opacity="0.16" stroke-width="2"/></pattern></defs>"#,
+                escape(&self.id)
+            );
+        }
         for limit in &self.limits {
             let py = y_axis.map(limit.value);
             let edge = match limit.forbidden {
@@ -606,32 +661,15 @@ impl LineChart<'_> {
             };
             let _ = write!(
                 svg,
-                r##"<rect class="forbidden" x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="#d62728" fill-opacity="0.07"/>"##,
+                r#"<rect class="forbidden" x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="url(#{}-hatch)"/>"#,
                 frame.left,
                 py.min(edge),
                 frame.right - frame.left,
-                (py - edge).abs()
+                (py - edge).abs(),
+                escape(&self.id)
             );
         }
         axes(&mut svg, frame, &x_axis, &y_axis, &self.x_title, &self.y_title, self.size);
-        for limit in &self.limits {
-            let py = y_axis.map(limit.value);
-            // On the shaded side when it has room for the text, else just inside.
-            let label_y = match limit.forbidden {
-                Forbidden::Above if py - frame.top >= 13.0 => py - 4.0,
-                Forbidden::Above => py + 12.0,
-                Forbidden::Below if frame.bottom - py >= 13.0 => py + 12.0,
-                Forbidden::Below => py - 4.0,
-            };
-            let _ = write!(
-                svg,
-                r##"<line class="limit" x1="{:.1}" y1="{py:.1}" x2="{:.1}" y2="{py:.1}" stroke="#d62728" stroke-width="1.2" stroke-dasharray="6 4"/><text class="limit-label" x="{:.1}" y="{label_y:.1}" font-size="10" fill="#b22222" text-anchor="end">{}</text>"##,
-                frame.left,
-                frame.right,
-                frame.right - 4.0,
-                escape(&limit.label)
-            );
-        }
         let _ = write!(svg, r#"<g clip-path="url(#{clip_id})">"#);
         for series in &self.series {
             let points = series.x.iter().zip(&series.y).map(|(&x, &y)| (x_axis.map(x), y_axis.map(y)));
@@ -650,6 +688,22 @@ impl LineChart<'_> {
             );
         }
         svg.push_str("</g>");
+        // Above the series, in a style of their own, labelled in the right margin.
+        for limit in &self.limits {
+            let py = y_axis.map(limit.value);
+            let _ = write!(
+                svg,
+                r#"<g class="limit"><line x1="{:.1}" y1="{py:.1}" x2="{:.1}" y2="{py:.1}" stroke="{LIMIT_COLOR}" stroke-width="1.6" stroke-dasharray="{LIMIT_DASH}"/><text class="limit-label" x="{:.1}" y="{:.1}" font-size="{LIMIT_FONT}" fill="{LIMIT_COLOR}">{}</text><text class="limit-label" x="{:.1}" y="{:.1}" font-size="{LIMIT_FONT}" fill="{LIMIT_COLOR}">{}</text></g>"#,
+                frame.left,
+                frame.right + 4.0,
+                frame.right + 5.0,
+                py - 3.0,
+                escape(&limit.name),
+                frame.right + 5.0,
+                py + LIMIT_FONT,
+                escape(&limit.value_label)
+            );
+        }
         if !self.notes.is_empty() {
             let _ = write!(
                 svg,
@@ -668,8 +722,11 @@ impl LineChart<'_> {
 impl Histogram<'_> {
     /// The chart as one `<svg>` element.
     pub fn render(&self) -> String {
-        let legend: Vec<(String, String, bool)> =
-            self.series.iter().map(|s| (s.name.to_string(), s.color.to_string(), false)).collect();
+        let legend: Vec<LegendEntry> = self
+            .series
+            .iter()
+            .map(|s| LegendEntry { name: s.name.to_string(), color: s.color.to_string(), stroke: Stroke::Solid })
+            .collect();
         let (header_svg, rows) = header(&self.title, &legend, self.size.0);
         let all = self.series.iter().flat_map(|s| s.values.iter().copied());
         let positive = |v: &f64| !self.log_x || *v > 0.0;
@@ -697,10 +754,10 @@ impl Histogram<'_> {
             .collect();
         let peak = counts.iter().flatten().copied().max().unwrap_or(1).max(1);
 
-        let frame0 = plot_frame(self.size, rows, 0.0, 1);
+        let frame0 = plot_frame(self.size, rows, 0.0, 1, RIGHT_MARGIN);
         let y_target = ((frame0.bottom - frame0.top) / Y_TICK_SPACING).round() as usize;
         let y_axis = Axis::new(ScaleKind::Linear, 0.0, peak as f64, y_target, false);
-        let frame = plot_frame(self.size, rows, 0.0, y_axis.widest_label());
+        let frame = plot_frame(self.size, rows, 0.0, y_axis.widest_label(), RIGHT_MARGIN);
         let y_axis = y_axis.placed(frame.bottom, frame.top);
         let x_kind = if self.log_x { ScaleKind::Log } else { ScaleKind::Linear };
         let x_target = ((frame.right - frame.left) / X_TICK_SPACING).round() as usize;

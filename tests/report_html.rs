@@ -202,8 +202,67 @@ fn limits_near_the_data_are_drawn_and_violations_counted() {
     let html = render_html(&ReportInput { title: "tight".into(), robot: &tight, seam: Vec::new(), runs: vec![run] }).unwrap();
     let waist = chart(&html, "chart-joint-3");
     assert!(waist.contains(r#"class="limit""#), "the violated limit is drawn");
-    assert!(waist.contains(&format!("max {}", (waist_max.to_degrees() * 1000.0).round() / 1000.0)));
+    let max_label = format!(">{}</text>", (waist_max.to_degrees() * 1000.0).round() / 1000.0);
+    assert!(waist.contains(">max</text>") && waist.contains(&max_label), "{waist}");
     assert!(html.contains(r#"class="bad""#), "the summary marks the violation");
+}
+
+/// The value of attribute `name` in the first tag of `element`.
+fn attribute<'a>(element: &'a str, name: &str) -> Option<&'a str> {
+    let tag = &element[..element.find('>')?];
+    let start = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+    Some(&tag[start..start + tag[start..].find('"')?])
+}
+
+/// Every element of `svg` that starts with `open` (up to and including its first `>`).
+fn elements<'a>(svg: &'a str, open: &str) -> Vec<(usize, &'a str)> {
+    svg.match_indices(open).map(|(at, _)| (at, &svg[at..at + svg[at..].find('>').unwrap() + 1])).collect()
+}
+
+#[test]
+fn limit_lines_have_a_style_of_their_own_above_the_series_and_labels_outside_the_plot() {
+    // The projection's rate chatters between its limits: the band of its series fills the
+    // chart up to both limit lines.
+    let robot = paper_robot();
+    let mut runs = three_runs(&robot, 100);
+    let limit = robot.joints[0].limits.velocity;
+    for (k, qd) in runs[1].qd.iter_mut().enumerate() {
+        qd[0] = if k % 2 == 0 { limit } else { -limit };
+    }
+    runs[1].smoothed = Some(resampled(&runs[1]));
+    let html = render_html(&paper_report(&robot, runs)).unwrap();
+    let rates = chart(&html, "chart-rate-1");
+    let plot_right: f64 = attribute(rates, "data-plot-right").unwrap().parse().unwrap();
+    let series = elements(rates, "<path class=\"series\"");
+    let limits = elements(rates, "<g class=\"limit\">");
+    assert_eq!((series.len(), limits.len()), (4, 2), "three runs, one smoothed, both limits drawn");
+    let series_style: Vec<(&str, Option<&str>)> =
+        series.iter().map(|(_, path)| (attribute(path, "stroke").unwrap(), attribute(path, "stroke-dasharray"))).collect();
+    for &(at, _) in &limits {
+        let group = &rates[at..at + rates[at..].find("</g>").unwrap()];
+        assert!(series.iter().all(|&(path_at, _)| path_at < at), "a limit is drawn after (above) every series");
+        let (_, line) = elements(group, "<line")[0];
+        let style = (attribute(line, "stroke").unwrap(), attribute(line, "stroke-dasharray"));
+        assert!(style.1.is_some(), "a limit line is dashed");
+        assert!(series_style.iter().all(|s| s.0 != style.0), "a colour no series has: {style:?} vs {series_style:?}");
+        assert!(series_style.iter().all(|s| s.1 != style.1), "a dash no series has: {style:?} vs {series_style:?}");
+        let labels = elements(group, "<text");
+        assert_eq!(labels.len(), 2, "name and value");
+        for (_, text) in labels {
+            let x: f64 = attribute(text, "x").unwrap().parse().unwrap();
+            assert!(x > plot_right, "label at x = {x}, inside the plot (right edge {plot_right})");
+        }
+    }
+    // The legend names the limit style.
+    let legend = elements(rates, "<g class=\"legend-entry\">");
+    let last = legend.last().unwrap().0;
+    let entry = &rates[last..last + rates[last..].find("</g>").unwrap()];
+    assert!(entry.contains(">limit</text>"), "{entry}");
+    let (_, line) = elements(entry, "<line")[0];
+    let (_, first_limit) = elements(&rates[limits[0].0..], "<line")[0];
+    for name in ["stroke", "stroke-dasharray"] {
+        assert_eq!(attribute(line, name), attribute(first_limit, name), "the legend shows the limit's {name}");
+    }
 }
 
 #[test]

@@ -384,7 +384,7 @@ fn limits_near_data(series: &[Series<'_>], min: f64, max: f64, unit: &str) -> (V
         [(min, "min", Forbidden::Below, lo - min), (max, "max", Forbidden::Above, max - hi)]
     {
         if distance <= reach {
-            limits.push(LimitLine { value, label: format!("{name} {}", round_label(value)), forbidden });
+            limits.push(LimitLine { value, name: name.to_string(), value_label: round_label(value), forbidden });
         } else {
             off_chart.push((name, value));
         }
@@ -399,7 +399,7 @@ fn limits_near_data(series: &[Series<'_>], min: f64, max: f64, unit: &str) -> (V
 }
 
 /// A limit value shown with at most 3 decimals and no trailing zeros.
-fn round_label(value: f64) -> String {
+pub(super) fn round_label(value: f64) -> String {
     let text = format!("{value:.3}");
     let text = text.trim_end_matches('0').trim_end_matches('.');
     if text == "-0" { "0".to_string() } else { text.to_string() }

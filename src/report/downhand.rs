@@ -224,7 +224,12 @@ pub(super) fn chart(input: &ReportInput<'_>) -> Option<String> {
             y_from_zero: true,
             y_min_span: 0.0,
             series,
-            limits: vec![LimitLine { value: bound.to_degrees(), label: format!("max {}", degrees(bound)), forbidden: Forbidden::Above }],
+            limits: vec![LimitLine {
+                value: bound.to_degrees(),
+                name: "max".into(),
+                value_label: format!("{}°", super::charts::round_label(bound.to_degrees())),
+                forbidden: Forbidden::Above,
+            }],
             notes: Vec::new(),
         }
         .render(),
@@ -235,7 +240,7 @@ pub(super) fn chart(input: &ReportInput<'_>) -> Option<String> {
 pub(super) fn html_section(chart: Option<&String>) -> String {
     chart.map_or_else(String::new, |chart| {
         format!(
-            "<section id=\"downhand\">\n<p class=\"hint\">The angle between the torch axis and gravity (the 3-D view draws gravity as a violet arrow at the torch); above the dashed bound the weld is not downhand.</p>\n{chart}\n</section>\n"
+            "<section id=\"downhand\">\n<p class=\"hint\">The angle between the torch axis and gravity (the 3-D view draws gravity as a violet arrow at the torch); above the dotted bound (the hatched side) the weld is not downhand.</p>\n{chart}\n</section>\n"
         )
     })
 }
