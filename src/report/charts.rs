@@ -135,7 +135,7 @@ impl Charts {
             flags: flag_strip(runs),
             smoothing_time: smoothing_time_chart(runs),
             seam_deviation: seam_deviation_chart(input),
-            downhand: super::downhand::chart(input),
+            downhand: downhand_chart(input),
             solve_time,
             joints,
             rates,
@@ -410,4 +410,40 @@ fn median(values: &[f64]) -> f64 {
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
     nearest_rank_percentile(&sorted, 50.0)
+}
+
+/// The angle of every run with a downhand series, against the bound.
+fn downhand_chart(input: &ReportInput<'_>) -> Option<String> {
+    let bound = input.runs.iter().find_map(|r| r.downhand.as_ref())?.max_angle;
+    let series = input
+        .runs
+        .iter()
+        .enumerate()
+        .filter_map(|(i, run)| {
+            let d = run.downhand.as_ref()?;
+            let y = d.angle.iter().map(|a| a.to_degrees()).collect();
+            Some(Series { name: run.controller.as_str(), color: controller_color(i), x: &run.t_s, y, dashed: false })
+        })
+        .collect();
+    Some(
+        LineChart {
+            id: "chart-downhand".into(),
+            title: "Torch axis to gravity".into(),
+            x_title: "time (s)".into(),
+            y_title: "angle (deg)".into(),
+            size: (980.0, 300.0),
+            y_scale: ScaleKind::Linear,
+            y_from_zero: true,
+            y_min_span: 0.0,
+            series,
+            limits: vec![LimitLine {
+                value: bound.to_degrees(),
+                name: "max".into(),
+                value_label: format!("{}°", round_label(bound.to_degrees())),
+                forbidden: Forbidden::Above,
+            }],
+            notes: Vec::new(),
+        }
+        .render(),
+    )
 }

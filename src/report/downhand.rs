@@ -2,10 +2,9 @@
 //! `[downhand]` bound (see [`crate::downhand`]): whether and when the run reached the bound,
 //! whether it held it, and the steps that ended outside it without approaching it.
 
-use super::format::{figure, steps, time};
-use crate::svg::{Forbidden, LimitLine, LineChart, ScaleKind, Series};
-use super::table::{Cell, Row};
-use super::{ReportInput, RunSeries, RunSummary, charts::controller_color};
+use super::cells::{Cell, NOT_APPLICABLE, Row};
+use super::format::{figure, join_and, steps, time};
+use super::{RunSeries, RunSummary};
 use crate::downhand::{DownhandStep, HOLD_TOLERANCE};
 use crate::error::{Error, Result};
 
@@ -107,7 +106,7 @@ pub(super) fn table_rows(summaries: &[RunSummary]) -> Vec<Row> {
     let mut row = |label: String, cell: &dyn Fn(&DownhandSummary) -> Cell| {
         let cells = summaries
             .iter()
-            .map(|s| s.downhand.as_ref().map_or_else(|| Cell { text: super::table::NOT_APPLICABLE.into(), bad: false }, cell))
+            .map(|s| s.downhand.as_ref().map_or_else(|| Cell { text: NOT_APPLICABLE.into(), bad: false }, cell))
             .collect();
         rows.push(Row::Figure { label, cells, timing: false });
     };
@@ -120,7 +119,7 @@ pub(super) fn table_rows(summaries: &[RunSummary]) -> Vec<Row> {
     });
     row("max angle once within (deg)".into(), &|d| match d.worst_after_reaching {
         Some((_, worst)) => Cell { text: degrees(worst), bad: worst > bound + HOLD_TOLERANCE },
-        None => good(super::table::NOT_APPLICABLE.into()),
+        None => good(NOT_APPLICABLE.into()),
     });
     row("angle at end (deg)".into(), &|d| good(degrees(d.end_angle)));
     row("steps ending outside, approaching".into(), &|d| good(d.reaching_steps.to_string()));
@@ -196,44 +195,8 @@ pub(super) fn comparison_sentence(runs: &[RunSeries], summaries: &[RunSummary]) 
             not_held.push(format!("{} (reaches it, then up to {}°)", run.controller, degrees(worst)));
         }
     }
-    let list = |names: &[String]| if names.is_empty() { "none".to_string() } else { super::narrative::join_and(names) };
+    let list = |names: &[String]| if names.is_empty() { "none".to_string() } else { join_and(names) };
     Some(format!("Downhand bound {}°: held by {}; not held by {}.", degrees(bound), list(&held), list(&not_held)))
-}
-
-/// The angle of every run with a downhand series, against the bound.
-pub(super) fn chart(input: &ReportInput<'_>) -> Option<String> {
-    let bound = input.runs.iter().find_map(|r| r.downhand.as_ref())?.max_angle;
-    let series = input
-        .runs
-        .iter()
-        .enumerate()
-        .filter_map(|(i, run)| {
-            let d = run.downhand.as_ref()?;
-            let y = d.angle.iter().map(|a| a.to_degrees()).collect();
-            Some(Series { name: run.controller.as_str(), color: controller_color(i), x: &run.t_s, y, dashed: false })
-        })
-        .collect();
-    Some(
-        LineChart {
-            id: "chart-downhand".into(),
-            title: "Torch axis to gravity".into(),
-            x_title: "time (s)".into(),
-            y_title: "angle (deg)".into(),
-            size: (980.0, 300.0),
-            y_scale: ScaleKind::Linear,
-            y_from_zero: true,
-            y_min_span: 0.0,
-            series,
-            limits: vec![LimitLine {
-                value: bound.to_degrees(),
-                name: "max".into(),
-                value_label: format!("{}°", super::charts::round_label(bound.to_degrees())),
-                forbidden: Forbidden::Above,
-            }],
-            notes: Vec::new(),
-        }
-        .render(),
-    )
 }
 
 /// The HTML section with the chart, when there is one.

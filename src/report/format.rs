@@ -2,6 +2,7 @@
 
 use crate::kinematics::JointKind;
 use crate::robot::Robot;
+use crate::smoothing::SmoothingMethod;
 
 /// `value` with `digits` significant digits: plain for magnitudes from 0.001 to 99 999,
 /// otherwise `1.234e-5`. Both forms parse back as `f64`.
@@ -92,6 +93,23 @@ pub(super) fn step_ranges(steps: &[usize], max_ranges: usize) -> String {
 /// `1 step` or `n steps`.
 pub(super) fn steps(n: usize) -> String {
     if n == 1 { "1 step".to_string() } else { format!("{n} steps") }
+}
+
+/// `a`, `a and b`, `a, b and c`.
+pub(super) fn join_and(items: &[String]) -> String {
+    match items {
+        [] => String::new(),
+        [only] => only.clone(),
+        [init @ .., last] => format!("{} and {last}", init.join(", ")),
+    }
+}
+
+/// The name of a smoothing method as the report writes it.
+pub(super) fn method_name(method: SmoothingMethod) -> &'static str {
+    match method {
+        SmoothingMethod::TimeScaling => "time scaling",
+        SmoothingMethod::Tracking => "tracking",
+    }
 }
 
 #[cfg(test)]

@@ -8,7 +8,8 @@ use super::format::{step_ranges, steps};
 use super::narrative::Narrative;
 use super::scene::SceneData;
 use crate::svg::escape;
-use super::table::{FigureTable, Row};
+use super::cells::Row;
+use super::table::FigureTable;
 use super::{ReportInput, RunSummary, subtitle, world_frame_index};
 use crate::error::Result;
 

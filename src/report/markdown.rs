@@ -5,7 +5,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::narrative::Narrative;
-use super::table::{FigureTable, Row};
+use super::cells::Row;
+use super::table::FigureTable;
 use super::{ReportInput, RunSummary, subtitle, write_document};
 use crate::error::Result;
 

@@ -32,6 +32,7 @@
 //! frame.
 
 pub mod bound;
+mod cells;
 mod charts;
 mod downhand;
 mod format;

@@ -3,8 +3,7 @@
 
 use std::f64::consts::PI;
 
-use super::format::{figure, joint_amount, joint_label, percent, steps, time};
-use super::table::method_name;
+use super::format::{figure, join_and, joint_amount, joint_label, method_name, percent, steps, time};
 use super::{JointViolation, ReportInput, RunSeries, RunSummary, Violations};
 use crate::error::RunFailure;
 use crate::kinematics::JointKind;
@@ -164,15 +163,6 @@ fn range_sentence(label: &str, values: &[f64]) -> String {
     };
     let turns = if place == "it comes" { " and turns back" } else { "" };
     format!("{} ({place} within 0.5° of {}{turns})", range("ranges from"), degrees(first_multiple))
-}
-
-/// `a`, `a and b`, `a, b and c`.
-pub(super) fn join_and(items: &[String]) -> String {
-    match items {
-        [] => String::new(),
-        [only] => only.clone(),
-        [init @ .., last] => format!("{} and {last}", init.join(", ")),
-    }
 }
 
 /// `q5 elbow 6.018 deg past its max −200 deg (worst at step 594, t = 23.76 s)`.

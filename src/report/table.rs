@@ -1,27 +1,10 @@
 //! The table of figures, one column per controller, built once from [`RunSummary`]s and laid
 //! out by both `report.md` and `report.html`.
 
-use super::format::{figure, joint_amount, joint_label, percent, steps, time};
+use super::cells::{Cell, NOT_APPLICABLE, Row};
+use super::format::{figure, joint_amount, joint_label, method_name, percent, steps, time};
 use super::{ReportInput, RunSummary, Violations};
 use crate::robot::Robot;
-use crate::smoothing::SmoothingMethod;
-
-/// One cell: its text and whether it reports a problem (a limit exceeded, a failed solve).
-#[derive(Debug, Clone, PartialEq)]
-pub(super) struct Cell {
-    pub text: String,
-    pub bad: bool,
-}
-
-/// A row of the table.
-#[derive(Debug, Clone, PartialEq)]
-pub(super) enum Row {
-    /// A heading row grouping the figures below it.
-    Section(&'static str),
-    /// One figure for every controller. `timing` marks wall-clock figures, which differ from
-    /// run to run.
-    Figure { label: String, cells: Vec<Cell>, timing: bool },
-}
 
 /// The whole table: controller names as column heads, then the rows.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,9 +12,6 @@ pub(super) struct FigureTable {
     pub controllers: Vec<String>,
     pub rows: Vec<Row>,
 }
-
-/// The text shown where a figure does not apply.
-pub(super) const NOT_APPLICABLE: &str = "–";
 
 fn good(text: String) -> Cell {
     Cell { text, bad: false }
@@ -56,14 +36,6 @@ fn violations(robot: &Robot, violations: &Violations, per_second: bool) -> Cell 
             ),
             bad: true,
         },
-    }
-}
-
-/// The name of a smoothing method as the report writes it.
-pub(super) fn method_name(method: SmoothingMethod) -> &'static str {
-    match method {
-        SmoothingMethod::TimeScaling => "time scaling",
-        SmoothingMethod::Tracking => "tracking",
     }
 }
 
