@@ -221,7 +221,7 @@ fn the_report_says_who_held_the_bound_from_the_angles_it_shows() {
         assert_eq!(summary.held(), held, "{}", run.controller);
         assert_eq!(held, run.controller == "qp", "{}", run.controller);
     }
-    let input = ReportInput { title: "flange".into(), robot: &problem.robot, seam: Vec::new(), runs };
+    let input = ReportInput { title: "flange".into(), robot: &problem.robot, seam: Vec::new(), runs, starts: Vec::new(), bound: None };
     let markdown = render_markdown(&input).expect("renders");
     assert!(markdown.contains("Downhand bound 5.000°: held by qp; not held by pinv (never within it"), "{markdown}");
     let html = render_html(&input).expect("renders");

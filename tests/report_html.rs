@@ -7,8 +7,9 @@ mod report_support;
 use report_support::{DT, paper_report, paper_robot, resampled, smooth_run};
 use rp_planner::kinematics::forward_kinematics;
 use rp_planner::report::{
-    Bound, FRAME_ROTATION_QUANTUM, ReportInput, RunSeries, RunSummary, StepFlags, frame_length_quantum,
-    nearest_rank_percentile, render_html, render_markdown, write_html,
+    Bound, BoundFigures, FRAME_ROTATION_QUANTUM, FreeStartBound, ReportInput, RunSeries, RunSummary, StartChoice,
+    StartOption, StartRunFigures, StepFlags, frame_length_quantum, nearest_rank_percentile, render_html,
+    render_markdown, write_html,
 };
 use rp_planner::{Origin, Problem, Robot};
 use serde_json::Value;
@@ -199,7 +200,7 @@ fn limits_near_the_data_are_drawn_and_violations_counted() {
     assert!((amount - worst_by_hand).abs() < 1e-12 && amount > 0.19);
     assert_eq!(joint, 2);
 
-    let html = render_html(&ReportInput { title: "tight".into(), robot: &tight, seam: Vec::new(), runs: vec![run] }).unwrap();
+    let html = render_html(&ReportInput { title: "tight".into(), robot: &tight, seam: Vec::new(), runs: vec![run], starts: Vec::new(), bound: None }).unwrap();
     let waist = chart(&html, "chart-joint-3");
     assert!(waist.contains(r#"class="limit""#), "the violated limit is drawn");
     let max_label = format!(">{}</text>", (waist_max.to_degrees() * 1000.0).round() / 1000.0);
@@ -356,7 +357,7 @@ fn a_chain_without_positioner_is_seen_from_its_own_base() {
         joint.positioner = false;
     }
     let runs = vec![smooth_run(&robot, "pinv", 0, 60)];
-    let html = render_html(&ReportInput { title: "arm only".into(), robot: &robot, seam: Vec::new(), runs: runs.clone() }).unwrap();
+    let html = render_html(&ReportInput { title: "arm only".into(), robot: &robot, seam: Vec::new(), runs: runs.clone(), starts: Vec::new(), bound: None }).unwrap();
     let data = embedded_data(&html);
     assert_eq!(data["world_frame"], 0);
     assert!(!html.contains(r#"id="chart-tilt""#));
@@ -539,4 +540,79 @@ fn smoothing_rows_appear_only_with_smoothing_and_long_series_are_thinned() {
     let path = &joint[joint.find(" d=\"").unwrap()..];
     let points = path[..path.find("\" ").unwrap()].matches('L').count() + 1;
     assert!(points < 4 * 320 && points > 2 * 200, "{points} points");
+}
+
+/// Two candidate starts for one controller: the greedy one fails, the second is chosen.
+fn start_choice(controller: &str) -> StartChoice {
+    let figures = StartRunFigures {
+        min_manipulability: 512.25,
+        min_step: 37,
+        min_time: 37.0 * DT,
+        max_position_error: 1e-5,
+        max_orientation_error: 2e-7,
+        smoothed_duration: Some(16.5),
+        smoothing_failed: false,
+    };
+    StartChoice {
+        controller: controller.to_string(),
+        candidates: vec![
+            StartOption { label: "elbow up".into(), start_manipulability: 640.0, run: Err("leaves the seam at step 12 (t = 0.480 s)".into()) },
+            StartOption { label: "elbow down".into(), start_manipulability: 600.0, run: Ok(figures) },
+        ],
+        chosen: 1,
+        greedy: 0,
+        gain_over_greedy: None,
+    }
+}
+
+#[test]
+fn the_starts_and_bound_sections_are_drawn_from_the_input_in_both_documents() {
+    let robot = paper_robot();
+    let mut input = paper_report(&robot, three_runs(&robot, 80));
+    let plain_md = render_markdown(&input).unwrap();
+    let plain_html = render_html(&input).unwrap();
+    assert!(!plain_md.contains("## Starts") && !plain_html.contains(r#"<section id="starts">"#));
+    assert!(!plain_md.contains("Best possible") && !plain_html.contains(r#"id="best-possible""#));
+
+    input.starts = vec![start_choice("pinv"), start_choice("qp")];
+    let upper = 1.25 * input.runs.iter().flat_map(|r| r.manipulability.iter().copied()).fold(0.0, f64::max);
+    input.bound = Some(BoundFigures {
+        start_rule: "start tilt 0.0000 deg, any branch".into(),
+        lower: 0.9 * upper,
+        upper,
+        grid_deg: 0.25,
+        stopped: "tolerance reached".into(),
+        free: Some(FreeStartBound { lower: 1.1 * upper, upper: 1.2 * upper, start_tilt: 0.5 }),
+    });
+    let md = render_markdown(&input).unwrap();
+    let html = render_html(&input).unwrap();
+    // The sections come after everything the plain report has, in the main column.
+    assert!(md.starts_with(plain_md.trim_end()));
+    let starts = md.find("## Starts").expect("starts section");
+    let bound = md.find("## Best possible min w").expect("bound section");
+    assert!(starts < bound);
+    // One row per candidate and controller; the chosen ones marked.
+    let rows: Vec<&str> = md[starts..bound].lines().filter(|l| l.starts_with("| elbow")).collect();
+    assert_eq!(rows.len(), 4, "{rows:?}");
+    assert_eq!(rows.iter().filter(|r| r.ends_with("| **chosen** |")).count(), 2);
+    assert!(rows.iter().all(|r| r.starts_with("| elbow up |") == r.contains("leaves the seam at step 12")), "{rows:?}");
+    assert!(md[starts..bound].contains("pinv: elbow down, whose run has the largest min w (512.2500 in³) of the 1 that follow the seam; the greedy max_manipulability start elbow up does not follow the seam."));
+    // What each run reaches of the bracket, recomputed from its manipulability.
+    for run in &input.runs {
+        let min_w = run.manipulability.iter().copied().fold(f64::INFINITY, f64::min);
+        let line = format!("{} reaches {:.1} % of it", run.controller, 100.0 * min_w / upper);
+        assert!(md[bound..].contains(&line) && html.contains(&line), "{line}");
+    }
+    let main_end = html.find("</main>").unwrap();
+    let (html_starts, html_bound) = (html.find(r#"<section id="starts">"#).unwrap(), html.find(r#"<section id="best-possible">"#).unwrap());
+    assert!(html_starts < html_bound && html_bound < main_end, "both in the main column");
+    assert_eq!(html[html_starts..html_bound].matches("<tr class=\"chosen\">").count(), 2);
+
+    // A choice naming a candidate it does not have is refused, not a panic.
+    input.starts[1].chosen = 2;
+    let error = render_html(&input).unwrap_err().to_string();
+    assert!(error.contains("qp") && error.contains("chosen"), "{error}");
+    input.starts[1].chosen = 1;
+    input.bound.as_mut().unwrap().lower = f64::NAN;
+    assert!(render_markdown(&input).is_err());
 }

@@ -9,8 +9,7 @@ use rp_planner::controller::ControllerKind;
 use rp_planner::controller::global::planned_bound;
 use rp_planner::global::{BoundReport, BoundSettings, BoundStart, best_possible};
 use rp_planner::problem::StartRule;
-use rp_planner::report::RunSeries;
-use rp_planner::report::bound::{BoundSection, html_section, insert_html_section, lines, markdown_section};
+use rp_planner::report::{BoundFigures, FreeStartBound};
 use serde_json::json;
 
 /// Arguments of `rp-planner bound`.
@@ -191,12 +190,19 @@ pub fn compare_bounds(problem: &Problem) -> anyhow::Result<CompareBounds> {
     Ok(CompareBounds { bound, free })
 }
 
-/// Adds the brackets to the console text and to both reports.
-pub fn add_to_reports(bounds: &CompareBounds, problem: &Problem, runs: &[RunSeries], console: &mut String, markdown: &mut String, html: &mut String) {
-    let section = BoundSection { bound: &bounds.bound, free: bounds.free.as_ref(), unit: problem.robot.length_unit.symbol() };
-    for line in lines(&section, runs) {
-        let _ = writeln!(console, "  {line}");
+/// The brackets as the report shows them.
+pub fn report_figures(bounds: &CompareBounds) -> BoundFigures {
+    let bound = &bounds.bound;
+    BoundFigures {
+        start_rule: bound.start_rule.clone(),
+        lower: bound.lower,
+        upper: bound.upper,
+        grid_deg: bound.path.grid_step.to_degrees(),
+        stopped: bound.stopped.describe().to_string(),
+        free: bounds.free.as_ref().map(|free| FreeStartBound {
+            lower: free.lower,
+            upper: free.upper,
+            start_tilt: free.path.nodes[0].tilt,
+        }),
     }
-    markdown.push_str(&markdown_section(&section, runs));
-    *html = insert_html_section(html, &html_section(&section, runs));
 }

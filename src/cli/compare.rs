@@ -12,10 +12,12 @@ use anyhow::Context as _;
 use rp_planner::export::{ExportFormat, export_files};
 use rp_planner::output::{OutputFile, OutputSet, check_output_dir};
 use rp_planner::pipeline::{ControllerRun, run_controller_to_failure};
-use rp_planner::report::{ReportInput, RunSummary, problem_name, render_html, render_markdown, starts_html, starts_markdown, starts_text};
+use rp_planner::report::{
+    ReportInput, RunSummary, StartChoice, StartOption, StartRunFigures, bound_lines, render_html, render_markdown, starts_text,
+};
 use rp_planner::start_rule::{CandidateSmoothing, StartSelection, with_chosen_start};
 use rp_planner::Problem;
-use rp_planner::problem::StartRule;
+use rp_planner::problem::{Origin, StartRule};
 
 use super::progress::StepProgress;
 use super::summary::{run_text, step_text};
@@ -157,11 +159,15 @@ fn render(
     export: Option<ExportFormat>,
     bounds: Option<&super::bound::CompareBounds>,
 ) -> anyhow::Result<Rendered> {
-    let input = ReportInput::for_problem(problem, runs)?;
+    let seam = problem.seam.as_ref().with_context(|| format!("{}: a report compares runs along a [seam]", problem.origin.display_name()))?;
+    let title = format!("Controller comparison: {}", problem_name(&problem.origin));
+    let mut input = ReportInput::for_seam(title, &problem.robot, seam, runs);
+    input.starts = selections.iter().map(start_choice).collect();
+    input.bound = bounds.map(super::bound::report_figures);
     let mut files = Vec::new();
     let mut console = String::new();
-    for selection in selections {
-        console.push_str(&starts_text(&problem.robot, selection));
+    for choice in &input.starts {
+        console.push_str(&starts_text(&problem.robot, choice));
     }
     for (run, series) in runs.iter().zip(&input.runs) {
         let csvs = run.csv_files(&problem.robot)?;
@@ -176,16 +182,53 @@ fn render(
         files.extend(csvs);
         files.extend(export_files(run, &problem.robot, export)?);
     }
-    let mut markdown = render_markdown(&input)? + &starts_markdown(&problem.robot, selections);
-    // The "Starts" section closes the page's main column.
-    let starts = starts_html(&problem.robot, selections) + "</main>";
-    let mut html = render_html(&input)?.replacen("</main>", &starts, 1);
-    if let Some(bounds) = bounds {
-        super::bound::add_to_reports(bounds, problem, &input.runs, &mut console, &mut markdown, &mut html);
+    if let Some(bound) = &input.bound {
+        for line in bound_lines(bound, problem.robot.length_unit.symbol(), &input.runs) {
+            console.push_str(&format!("  {line}\n"));
+        }
     }
-    files.push(OutputFile { name: "report.md".into(), contents: markdown.into_bytes() });
-    files.push(OutputFile { name: "report.html".into(), contents: html.into_bytes() });
+    files.push(OutputFile { name: "report.md".into(), contents: render_markdown(&input)?.into_bytes() });
+    files.push(OutputFile { name: "report.html".into(), contents: render_html(&input)?.into_bytes() });
     Ok(Rendered { dir: dir.to_path_buf(), files, console })
+}
+
+/// The problem's file name without its directory (so that a report does not depend on where
+/// it was generated from).
+fn problem_name(origin: &Origin) -> String {
+    match origin {
+        Origin::File(path) => path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned()),
+        Origin::Builtin(name) => (*name).to_string(),
+    }
+}
+
+/// The report's account of how `selection` chose its controller's start.
+pub(super) fn start_choice(selection: &StartSelection) -> StartChoice {
+    StartChoice {
+        controller: selection.controller.to_string(),
+        candidates: selection
+            .candidates
+            .iter()
+            .map(|run| StartOption {
+                label: run.candidate.label.clone(),
+                start_manipulability: run.candidate.manipulability,
+                run: match &run.outcome {
+                    Ok(f) => Ok(StartRunFigures {
+                        min_manipulability: f.min_manipulability,
+                        min_step: f.min_step,
+                        min_time: f.min_time,
+                        max_position_error: f.max_position_error,
+                        max_orientation_error: f.max_orientation_error,
+                        smoothed_duration: f.smoothed_duration,
+                        smoothing_failed: f.smoothing_failure.is_some(),
+                    }),
+                    Err(failure) => Err(failure.short()),
+                },
+            })
+            .collect(),
+        chosen: selection.chosen,
+        greedy: selection.greedy,
+        gain_over_greedy: selection.gain_over_greedy(),
+    }
 }
 
 /// Every `*.toml` file in `dir` that holds a problem with a seam, by file stem, in name order.

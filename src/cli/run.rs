@@ -89,7 +89,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                 progress.say(format!("{label}: choosing the start (best_run)"));
             }
             let (run_problem, selection) = with_chosen_start(&problem, kind, CandidateSmoothing::TiesOnly)?;
-            start_texts.push(selection.map_or_else(String::new, |s| starts_text(&problem.robot, &s)));
+            start_texts.push(selection.map_or_else(String::new, |s| starts_text(&problem.robot, &super::compare::start_choice(&s))));
             let planned = plan_and_smooth_with_progress(&run_problem, kind, !args.no_smooth, &mut progress.stages(&label));
             progress.finish_run(steps);
             planned

@@ -2,23 +2,63 @@
 //! start rule (and for a free start), as lines for the console, a section of `report.md`, and
 //! a section of `report.html` with a manipulability chart that draws the bracket.
 //!
-//! Kept apart from the rest of the report: [`markdown_section`] is appended to `report.md`
-//! and [`insert_html_section`] puts [`html_section`] before the page's `</body>`.
+//! The input is plain data, [`BoundFigures`], carried by [`super::ReportInput::bound`]: the
+//! report shows the section when it is there ([`markdown_section`] closes `report.md`,
+//! [`html_section`] closes the page's main column).
 
 use std::fmt::Write as _;
 
 use super::RunSeries;
-use crate::global::BoundReport;
+use super::charts::controller_color;
+use crate::error::{Error, Result};
+use crate::svg::escape;
 
-/// The bracket of a problem's start rule and, when computed, of a free start.
-#[derive(Debug, Clone, Copy)]
-pub struct BoundSection<'a> {
-    /// The bound for the problem's start rule.
-    pub bound: &'a BoundReport,
-    /// The bound with the start tilt free (`tilt = "any"`), when computed.
-    pub free: Option<&'a BoundReport>,
-    /// The length unit's symbol.
-    pub unit: &'a str,
+/// The best possible min w of a problem's start rule and, when computed, of a free start: the
+/// global programme's bracket, as the report shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundFigures {
+    /// The start rule the bracket is for, as a phrase ("start tilt 0.0000 deg, any branch").
+    pub start_rule: String,
+    /// Lower end of the bracket: the min w of a path that exists (length³).
+    pub lower: f64,
+    /// Upper end: no path has a larger min w (length³).
+    pub upper: f64,
+    /// The finest grid's tilt step (deg).
+    pub grid_deg: f64,
+    /// Why the refinement stopped, as a phrase.
+    pub stopped: String,
+    /// The bracket with the start tilt free (`tilt = "any"`), when computed.
+    pub free: Option<FreeStartBound>,
+}
+
+/// The bracket of a free start (any tilt).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreeStartBound {
+    /// Lower end (length³).
+    pub lower: f64,
+    /// Upper end (length³).
+    pub upper: f64,
+    /// The start tilt of the path that reaches the lower end (rad).
+    pub start_tilt: f64,
+}
+
+impl BoundFigures {
+    /// Checks that the brackets are finite, ordered and that the upper end is positive.
+    pub(super) fn validate(&self) -> Result<()> {
+        let brackets = [Some(("bound", self.lower, self.upper)), self.free.map(|f| ("free-start bound", f.lower, f.upper))];
+        for (what, lower, upper) in brackets.into_iter().flatten() {
+            if !(lower.is_finite() && upper.is_finite() && lower <= upper && upper > 0.0) {
+                return Err(Error::InvalidInput {
+                    what: format!("report {what}"),
+                    reason: format!("[{lower}, {upper}] is not a finite bracket with a positive upper end"),
+                });
+            }
+        }
+        if !self.grid_deg.is_finite() || self.free.is_some_and(|f| !f.start_tilt.is_finite()) {
+            return Err(Error::InvalidInput { what: "report bound".into(), reason: "grid step or start tilt is not finite".into() });
+        }
+        Ok(())
+    }
 }
 
 /// The smallest manipulability of a run (length³).
@@ -26,36 +66,32 @@ fn min_w(run: &RunSeries) -> f64 {
     run.manipulability.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
-/// One statement per line: the bracket, what each run reaches of it, what a free start gains.
-pub fn lines(section: &BoundSection<'_>, runs: &[RunSeries]) -> Vec<String> {
-    let (bound, unit) = (section.bound, section.unit);
+/// One statement per line: the bracket, what each run reaches of it, what a free start gains
+/// (lengths in `unit`, the length unit's symbol).
+pub fn lines(bound: &BoundFigures, unit: &str, runs: &[RunSeries]) -> Vec<String> {
     let mut out = vec![format!(
         "best possible min w for this start ({}): {:.2}–{:.2} {unit}^3 (grid {} deg, {})",
-        bound.start_rule,
-        bound.lower,
-        bound.upper,
-        bound.path.grid_step.to_degrees(),
-        bound.stopped.describe()
+        bound.start_rule, bound.lower, bound.upper, bound.grid_deg, bound.stopped
     )];
     for run in runs {
         out.push(format!("{} reaches {:.1} % of it (min w {:.2} {unit}^3)", run.controller, 100.0 * min_w(run) / bound.upper, min_w(run)));
     }
-    if let Some(free) = section.free {
+    if let Some(free) = bound.free {
         out.push(format!(
             "a free start (any tilt) allows {:.2}–{:.2} {unit}^3: {:+.1} % over this start (start at tilt {:.2} deg)",
             free.lower,
             free.upper,
             100.0 * (free.lower / bound.upper - 1.0),
-            free.path.nodes[0].tilt.to_degrees()
+            free.start_tilt.to_degrees()
         ));
     }
     out
 }
 
 /// The `report.md` section: a heading and a two-column table of [`lines`].
-pub fn markdown_section(section: &BoundSection<'_>, runs: &[RunSeries]) -> String {
+pub(super) fn markdown_section(bound: &BoundFigures, unit: &str, runs: &[RunSeries]) -> String {
     let mut md = String::from("\n## Best possible min w (global programme)\n\n| | |\n| --- | --- |\n");
-    for line in lines(section, runs) {
+    for line in lines(bound, unit, runs) {
         let (head, rest) = line.split_once(": ").map_or((line.as_str(), ""), |(h, r)| (h, r));
         let _ = writeln!(md, "| {} | {} |", head.replace('|', "\\|"), rest.replace('|', "\\|"));
     }
@@ -67,25 +103,21 @@ const WIDTH: f64 = 720.0;
 const HEIGHT: f64 = 260.0;
 const MARGIN: f64 = 48.0;
 
-/// Line colours of the runs, in order.
-const COLOURS: [&str; 6] = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b"];
-
 /// The `report.html` section: [`lines`] as a table, and every run's manipulability against
 /// time with the bracket drawn as two dashed lines (the band between them shaded).
-pub fn html_section(section: &BoundSection<'_>, runs: &[RunSeries]) -> String {
+pub(super) fn html_section(bound: &BoundFigures, unit: &str, runs: &[RunSeries]) -> String {
     let mut html = String::from("<section id=\"best-possible\"><h2>Best possible min w (global programme)</h2><table>");
-    for line in lines(section, runs) {
+    for line in lines(bound, unit, runs) {
         let _ = write!(html, "<tr><td>{}</td></tr>", escape(&line));
     }
     html.push_str("</table>");
-    html.push_str(&chart(section, runs));
+    html.push_str(&chart(bound, unit, runs));
     html.push_str("</section>\n");
     html
 }
 
 /// The SVG chart of [`html_section`].
-fn chart(section: &BoundSection<'_>, runs: &[RunSeries]) -> String {
-    let bound = section.bound;
+fn chart(bound: &BoundFigures, unit: &str, runs: &[RunSeries]) -> String {
     let t_end = runs.iter().filter_map(|r| r.t_s.last().copied()).fold(0.0, f64::max).max(1e-9);
     let values = runs.iter().flat_map(|r| r.manipulability.iter().copied()).chain([bound.lower, bound.upper]);
     let (low, high) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
@@ -109,7 +141,9 @@ fn chart(section: &BoundSection<'_>, runs: &[RunSeries]) -> String {
             y(w)
         );
     }
-    for (run, colour) in runs.iter().zip(COLOURS.iter().cycle()) {
+    // In each run's colour on the rest of the page.
+    for (i, run) in runs.iter().enumerate() {
+        let colour = controller_color(i);
         let points: Vec<String> = run.t_s.iter().zip(&run.manipulability).map(|(&t, &w)| format!("{:.2},{:.2}", x(t), y(w))).collect();
         let _ = write!(svg, "<polyline fill=\"none\" stroke=\"{colour}\" points=\"{}\"><title>{}</title></polyline>", points.join(" "), escape(&run.controller));
     }
@@ -120,21 +154,8 @@ fn chart(section: &BoundSection<'_>, runs: &[RunSeries]) -> String {
         y(low),
         MARGIN,
         HEIGHT - 8.0,
-        section.unit
+        unit
     );
     svg.push_str("</svg>");
     svg
-}
-
-/// `text` with `&`, `<`, `>` and `"` escaped for HTML.
-fn escape(text: &str) -> String {
-    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
-/// `page` with `section` inserted before its last `</body>` (appended when there is none).
-pub fn insert_html_section(page: &str, section: &str) -> String {
-    match page.rfind("</body>") {
-        Some(at) => format!("{}{section}{}", &page[..at], &page[at..]),
-        None => format!("{page}{section}"),
-    }
 }

@@ -1,5 +1,6 @@
-//! The page: summary table, 3-D view, charts, embedded data and the viewer script, in one
-//! HTML document with nothing to fetch.
+//! The page: summary table, 3-D view, charts, the input's "Starts" and "Best possible min w"
+//! sections when it has them, embedded data and the viewer script, in one HTML document with
+//! nothing to fetch.
 
 use std::fmt::Write as _;
 
@@ -67,6 +68,10 @@ pub(super) fn page(input: &ReportInput<'_>) -> Result<String> {
         );
     }
     let _ = write!(html, "<section id=\"solve-time\" class=\"timing\">\n{}\n</section>\n", charts.solve_time);
+    html.push_str(&super::starts::starts_html(input.robot, &input.starts));
+    if let Some(bound) = &input.bound {
+        html.push_str(&super::bound::html_section(bound, input.robot.length_unit.symbol(), &input.runs));
+    }
     let _ = write!(
         html,
         r#"</main>

@@ -1,5 +1,6 @@
 //! `report.md`: the table of figures, a paragraph per controller on what happened, and how
-//! they compare, as Markdown (GitHub-flavoured tables).
+//! they compare, then the input's "Starts" and "Best possible min w" sections when it has
+//! them, as Markdown (GitHub-flavoured tables).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -64,6 +65,10 @@ pub fn render_markdown(input: &ReportInput<'_>) -> Result<String> {
         let _ = writeln!(md, "## Comparison\n\n{}\n", escape(&narrative.comparison));
     }
     let _ = writeln!(md, "{}", escape(&narrative.timing));
+    md.push_str(&super::starts::starts_markdown(input.robot, &input.starts));
+    if let Some(bound) = &input.bound {
+        md.push_str(&super::bound::markdown_section(bound, input.robot.length_unit.symbol(), &input.runs));
+    }
     Ok(md)
 }
 

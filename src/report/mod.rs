@@ -3,7 +3,7 @@
 //!
 //! The input is plain data ([`ReportInput`]: the robot, the seam and one [`RunSeries`] per
 //! controller), independent of how the controllers work, so that anything that produced a
-//! trajectory can be reported; [`RunSeries::from_trajectory`] and [`ReportInput::for_problem`]
+//! trajectory can be reported; [`RunSeries::from_trajectory`] and [`ReportInput::for_seam`]
 //! make it from the planner's output. [`RunSummary`] computes every figure of one run — the one
 //! place they are computed: the console summary of `run` and `compare`, the table of
 //! `report.md` and the table of `report.html` all show its fields. [`render_markdown`] and
@@ -31,7 +31,7 @@
 //! workpiece tilt and turn with `q1, q2`. With no positioner joint the world frame is the table
 //! frame.
 
-pub mod bound;
+mod bound;
 mod cells;
 mod charts;
 mod downhand;
@@ -52,10 +52,10 @@ use crate::output::write_atomically;
 use crate::robot::Robot;
 use crate::smoothing::{SmoothingMethod, SmoothingMetrics};
 
+pub use bound::{BoundFigures, FreeStartBound, lines as bound_lines};
 pub use downhand::{DownhandSeries, DownhandSummary};
 pub use markdown::{render_markdown, write_markdown};
-pub use series::problem_name;
-pub use starts::{starts_html, starts_markdown, starts_text};
+pub use starts::{StartChoice, StartOption, StartRunFigures, starts_text};
 pub use scene::{FRAME_ROTATION_QUANTUM, frame_length_quantum, world_frame_index, world_frames};
 pub use summary::{
     Bound, JointPeak, JointViolation, LIMIT_TOLERANCE, RunSummary, SmoothingSummary,
@@ -75,6 +75,12 @@ pub struct ReportInput<'a> {
     pub seam: Vec<[f64; 3]>,
     /// One run per controller, drawn in this order and colour.
     pub runs: Vec<RunSeries>,
+    /// How a `best_run` start rule chose each controller's start, one per controller that had
+    /// the choice: the "Starts" section, shown when not empty.
+    pub starts: Vec<StartChoice>,
+    /// The best possible min w (the global programme's bracket): the "Best possible min w"
+    /// section, shown when given.
+    pub bound: Option<BoundFigures>,
 }
 
 /// One controller's trajectory, one entry per record: the state at the start of each control
@@ -210,6 +216,12 @@ impl ReportInput<'_> {
                 return Err(invalid(&format!("report run `{}`", run.controller), "appears twice"));
             }
             run.validate(self.robot)?;
+        }
+        for choice in &self.starts {
+            choice.validate()?;
+        }
+        if let Some(bound) = &self.bound {
+            bound.validate()?;
         }
         Ok(())
     }

@@ -1,12 +1,11 @@
 //! Report input from the planner's output: a [`Trajectory`] and its smoothed run become a
-//! [`RunSeries`], a problem and its controller runs a [`ReportInput`].
+//! [`RunSeries`], a seam and its controller runs a [`ReportInput`].
 
 use super::{DownhandSeries, JointTrajectory, ReportInput, RunSeries, SmoothedSeries, StepFlags};
 use crate::controller::{StepOutcome, StepStatus};
-use crate::error::{Error, Result};
 use crate::pipeline::{ControllerRun, SmoothedRun};
-use crate::problem::{Origin, Problem};
 use crate::robot::Robot;
+use crate::seam::Seam;
 use crate::trajectory::Trajectory;
 
 impl StepFlags {
@@ -76,29 +75,17 @@ impl SmoothedSeries {
 }
 
 impl<'a> ReportInput<'a> {
-    /// The report of `runs` on `problem`, which must have a seam: titled with the problem's
-    /// file name, the seam's path (arcs as fine chords) as the drawn seam.
-    pub fn for_problem(problem: &'a Problem, runs: &[ControllerRun]) -> Result<Self> {
-        let seam = problem.seam.as_ref().ok_or_else(|| Error::InvalidField {
-            file: problem.origin.display_name(),
-            field: "seam".into(),
-            reason: "missing: a report compares runs along a [seam]".into(),
-        })?;
-        Ok(Self {
-            title: format!("Controller comparison: {}", problem_name(&problem.origin)),
-            robot: &problem.robot,
+    /// The report of `runs` of `robot` along `seam`, titled `title` (plain text), with the
+    /// seam's path (arcs as fine chords) as the drawn seam and no "Starts" or bound section.
+    pub fn for_seam(title: String, robot: &'a Robot, seam: &Seam, runs: &[ControllerRun]) -> Self {
+        Self {
+            title,
+            robot,
             // Arcs drawn as chords within 1e-4 of the robot's size of the circle.
-            seam: seam.path_polyline(1e-4 * problem.robot.length_scale()).iter().map(|p| [p.x, p.y, p.z]).collect(),
-            runs: runs.iter().map(|run| RunSeries::from_run(run, &problem.robot)).collect(),
-        })
-    }
-}
-
-/// The problem's file name without its directory (so that a report does not depend on where
-/// it was generated from).
-pub fn problem_name(origin: &Origin) -> String {
-    match origin {
-        Origin::File(path) => path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned()),
-        Origin::Builtin(name) => (*name).to_string(),
+            seam: seam.path_polyline(1e-4 * robot.length_scale()).iter().map(|p| [p.x, p.y, p.z]).collect(),
+            runs: runs.iter().map(|run| RunSeries::from_run(run, robot)).collect(),
+            starts: Vec::new(),
+            bound: None,
+        }
     }
 }

@@ -1,19 +1,87 @@
 //! The alternatives of a `[start] choose = "best_run"` rule: which candidate starts there were,
 //! what each one's run gave per controller, which was chosen and what that gains over the
-//! greedy `max_manipulability` start. The console lines of `run` ([`starts_text`]) and the
-//! "Starts" section of `report.md` ([`starts_markdown`]) and `report.html` ([`starts_html`]).
+//! greedy `max_manipulability` start. The input is plain data ([`StartChoice`], one per
+//! controller, carried by [`super::ReportInput::starts`]); this module writes the console
+//! lines of `run` and `compare` ([`starts_text`]) and the "Starts" section of `report.md` and
+//! `report.html`.
 
 use std::fmt::Write as _;
 
 use super::format::{figure, time};
 use super::markdown::escape;
-use crate::svg;
+use crate::error::{Error, Result};
 use crate::robot::Robot;
-use crate::start_rule::{CandidateRun, StartSelection};
+use crate::svg;
+
+/// How the `best_run` start rule chose one controller's start: every candidate start with
+/// what its run gave, and which one was chosen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartChoice {
+    /// The controller the candidates were run with.
+    pub controller: String,
+    /// Every candidate start and its run, in the order shown (the greedy one first).
+    pub candidates: Vec<StartOption>,
+    /// The index of the chosen candidate in [`Self::candidates`].
+    pub chosen: usize,
+    /// The index of the greedy (`max_manipulability`) candidate in [`Self::candidates`].
+    pub greedy: usize,
+    /// How much larger the chosen run's min w is than the greedy run's (length³); `None` when
+    /// the greedy run does not follow the seam.
+    pub gain_over_greedy: Option<f64>,
+}
+
+/// One candidate start and what its run gave.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartOption {
+    /// The candidate's name (its branch).
+    pub label: String,
+    /// Manipulability at the start (length³).
+    pub start_manipulability: f64,
+    /// The run's figures, or a short account of why it did not follow the seam.
+    pub run: std::result::Result<StartRunFigures, String>,
+}
+
+/// The figures of a candidate's run that followed the seam.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StartRunFigures {
+    /// Smallest manipulability along the run (length³).
+    pub min_manipulability: f64,
+    /// The step of [`Self::min_manipulability`].
+    pub min_step: usize,
+    /// Its time (s).
+    pub min_time: f64,
+    /// Largest tool-point position error (length unit).
+    pub max_position_error: f64,
+    /// Largest tool orientation error (rad).
+    pub max_orientation_error: f64,
+    /// Duration of the smoothed run (s), when it was smoothed.
+    pub smoothed_duration: Option<f64>,
+    /// Whether smoothing was tried and failed.
+    pub smoothing_failed: bool,
+}
+
+impl StartChoice {
+    /// Checks that the chosen and greedy indices name candidates.
+    pub(super) fn validate(&self) -> Result<()> {
+        for (field, index) in [("chosen", self.chosen), ("greedy", self.greedy)] {
+            if index >= self.candidates.len() {
+                return Err(Error::InvalidInput {
+                    what: format!("report starts of `{}` {field}", self.controller),
+                    reason: format!("is candidate {index} of {}", self.candidates.len()),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn chosen_run(&self) -> Option<&StartOption> {
+        self.candidates.get(self.chosen)
+    }
+}
 
 /// The lines `run` prints for one controller's selection: why the chosen start was chosen,
 /// then one line per candidate (branch, start w, min w of the run or why it failed).
-pub fn starts_text(robot: &Robot, selection: &StartSelection) -> String {
+pub fn starts_text(robot: &Robot, selection: &StartChoice) -> String {
     let unit = robot.length_unit.symbol();
     let mut out = String::new();
     let _ = writeln!(
@@ -23,14 +91,14 @@ pub fn starts_text(robot: &Robot, selection: &StartSelection) -> String {
         selection.candidates.len(),
         why_chosen(robot, selection)
     );
-    let width = selection.candidates.iter().map(|run| run.candidate.label.len()).max().unwrap_or(0);
+    let width = selection.candidates.iter().map(|run| run.label.len()).max().unwrap_or(0);
     for (i, run) in selection.candidates.iter().enumerate() {
-        let outcome = match &run.outcome {
+        let outcome = match &run.run {
             Ok(figures) => format!(
                 "run min w {:.4} {unit}^3 at step {}",
                 figures.min_manipulability, figures.min_step
             ),
-            Err(failure) => format!("failed: {}", failure.short()),
+            Err(failure) => format!("failed: {failure}"),
         };
         let mark = match (i == selection.chosen, i == selection.greedy) {
             (true, true) => "  <- chosen (also the greedy start)",
@@ -41,38 +109,39 @@ pub fn starts_text(robot: &Robot, selection: &StartSelection) -> String {
         let _ = writeln!(
             out,
             "  candidate {:<width$}  start w {:>10.4}  {outcome}{mark}",
-            run.candidate.label, run.candidate.manipulability
+            run.label, run.start_manipulability
         );
     }
     out
 }
 
 /// Why the chosen start won, and by how much over the greedy one.
-fn why_chosen(robot: &Robot, selection: &StartSelection) -> String {
+fn why_chosen(robot: &Robot, selection: &StartChoice) -> String {
     let unit = robot.length_unit.symbol();
-    let chosen = selection.chosen_run();
-    let followers = selection.candidates.iter().filter(|run| run.outcome.is_ok()).count();
-    let min_w = chosen.outcome.as_ref().map_or(f64::NAN, |f| f.min_manipulability);
+    let (Some(chosen), Some(greedy)) = (selection.chosen_run(), selection.candidates.get(selection.greedy)) else {
+        return String::from("no candidate chosen");
+    };
+    let followers = selection.candidates.iter().filter(|run| run.run.is_ok()).count();
+    let min_w = chosen.run.as_ref().map_or(f64::NAN, |f| f.min_manipulability);
     let mut why = format!(
         "{}, whose run has the largest min w ({min_w:.4} {unit}^3) of the {followers} that follow the seam",
-        chosen.candidate.label
+        chosen.label
     );
     if selection.chosen == selection.greedy {
         why.push_str("; it is also the greedy (max_manipulability) start");
         return why;
     }
-    let greedy = selection.greedy_run();
-    match selection.gain_over_greedy() {
+    match selection.gain_over_greedy {
         Some(gain) => {
             let _ = write!(
                 why,
                 "; {gain:+.4} {unit}^3 ({}) over the greedy max_manipulability start {}",
                 relative(gain, min_w - gain),
-                greedy.candidate.label
+                greedy.label
             );
         }
         None => {
-            let _ = write!(why, "; the greedy max_manipulability start {} does not follow the seam", greedy.candidate.label);
+            let _ = write!(why, "; the greedy max_manipulability start {} does not follow the seam", greedy.label);
         }
     }
     why
@@ -94,7 +163,7 @@ struct StartsTable {
 }
 
 impl StartsTable {
-    fn new(robot: &Robot, selections: &[StartSelection]) -> Option<Self> {
+    fn new(robot: &Robot, selections: &[StartChoice]) -> Option<Self> {
         let first = selections.first()?;
         let unit = robot.length_unit.symbol();
         let introduction = format!(
@@ -113,10 +182,10 @@ impl StartsTable {
             String::new(),
         ];
         let mut rows = Vec::new();
-        for (i, candidate) in first.candidates.iter().map(|run| &run.candidate).enumerate() {
+        for (i, candidate) in first.candidates.iter().enumerate() {
             for selection in selections {
                 let Some(run) = selection.candidates.get(i) else { continue };
-                let mut cells = vec![candidate.label.clone(), figure(candidate.manipulability), selection.controller.to_string()];
+                let mut cells = vec![candidate.label.clone(), figure(candidate.start_manipulability), selection.controller.clone()];
                 cells.extend(row_figures(run));
                 let chosen = i == selection.chosen;
                 cells.push(if chosen { "chosen".to_string() } else { String::new() });
@@ -134,7 +203,7 @@ impl StartsTable {
 /// The "Starts" section of `report.md`: one row per candidate start and controller (min w,
 /// where it falls, tracking error, smoothed duration), then per controller which start was
 /// chosen and what it gains over the greedy one. Empty when there is no selection.
-pub fn starts_markdown(robot: &Robot, selections: &[StartSelection]) -> String {
+pub(super) fn starts_markdown(robot: &Robot, selections: &[StartChoice]) -> String {
     let Some(table) = StartsTable::new(robot, selections) else {
         return String::new();
     };
@@ -159,7 +228,7 @@ pub fn starts_markdown(robot: &Robot, selections: &[StartSelection]) -> String {
 
 /// The same section for `report.html`: a `<section id="starts">` to place in the page's main
 /// column. Empty when there is no selection.
-pub fn starts_html(robot: &Robot, selections: &[StartSelection]) -> String {
+pub(super) fn starts_html(robot: &Robot, selections: &[StartChoice]) -> String {
     let Some(table) = StartsTable::new(robot, selections) else {
         return String::new();
     };
@@ -187,13 +256,13 @@ pub fn starts_html(robot: &Robot, selections: &[StartSelection]) -> String {
 }
 
 /// The cells from min w to the smoothed duration of one candidate's run.
-fn row_figures(run: &CandidateRun) -> Vec<String> {
-    match &run.outcome {
+fn row_figures(run: &StartOption) -> Vec<String> {
+    match &run.run {
         Ok(f) => {
-            let duration = match (&f.smoothed_duration, &f.smoothing_failure) {
-                (Some(d), _) => time(*d),
-                (None, Some(_)) => String::from("failed"),
-                (None, None) => String::from("–"),
+            let duration = match (f.smoothed_duration, f.smoothing_failed) {
+                (Some(d), _) => time(d),
+                (None, true) => String::from("failed"),
+                (None, false) => String::from("–"),
             };
             vec![
                 figure(f.min_manipulability),
@@ -205,7 +274,7 @@ fn row_figures(run: &CandidateRun) -> Vec<String> {
         }
         Err(failure) => {
             let dash = || String::from("–");
-            vec![failure.short(), dash(), dash(), dash(), dash()]
+            vec![failure.clone(), dash(), dash(), dash(), dash()]
         }
     }
 }

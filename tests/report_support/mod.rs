@@ -181,5 +181,5 @@ pub fn tracking_run(robot: &Robot, controller: &str, maximise: bool, rate_limit:
 
 /// A report of `runs` for the paper robot with the paper's seam.
 pub fn paper_report<'a>(robot: &'a Robot, runs: Vec<RunSeries>) -> ReportInput<'a> {
-    ReportInput { title: "Paper example 1: seam (4, 4, 2) → (4, −4, 2) in".to_string(), robot, seam: paper_seam(), runs }
+    ReportInput { title: "Paper example 1: seam (4, 4, 2) → (4, −4, 2) in".to_string(), robot, seam: paper_seam(), runs, starts: Vec::new(), bound: None }
 }
