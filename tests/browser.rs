@@ -255,3 +255,54 @@ fn a_report_of_one_step_and_a_frozen_run_opens_without_errors() {
     let errors = browser.errors();
     assert!(errors.is_empty(), "console errors:\n{}", errors.join("\n"));
 }
+
+/// Every pair of texts of one chart whose laid-out boxes overlap (by more than half a pixel
+/// each way), every text that sticks out of its chart, and per limit label its left edge and
+/// the plot's right edge (screen px); and how many texts were measured.
+const TEXT_LAYOUT: &str = "(() => {
+  const overlaps = [], outside = [], limitLabels = [];
+  let measured = 0;
+  for (const svg of document.querySelectorAll('svg.chart')) {
+    const chart = svg.getBoundingClientRect();
+    const boxes = Array.from(svg.querySelectorAll('text')).filter(t => t.textContent.trim()).map(t => [t, t.getBoundingClientRect()]);
+    measured += boxes.filter(([, b]) => b.width > 0 && b.height > 0).length;
+    for (const [t, b] of boxes) {
+      if (b.left < chart.left - 0.5 || b.right > chart.right + 0.5 || b.top < chart.top - 0.5 || b.bottom > chart.bottom + 0.5) outside.push(svg.id + ': ' + t.textContent);
+    }
+    for (let i = 0; i < boxes.length; i++) for (let j = i + 1; j < boxes.length; j++) {
+      const [a, p] = boxes[i], [b, q] = boxes[j];
+      const w = Math.min(p.right, q.right) - Math.max(p.left, q.left), h = Math.min(p.bottom, q.bottom) - Math.max(p.top, q.top);
+      if (w > 0.5 && h > 0.5) overlaps.push(svg.id + ': ' + a.textContent + ' / ' + b.textContent);
+    }
+    const scale = chart.width / svg.viewBox.baseVal.width;
+    const plotRight = chart.left + scale * +svg.dataset.plotRight;
+    for (const label of svg.querySelectorAll('g.limit text')) limitLabels.push([svg.id, label.getBoundingClientRect().left, plotRight]);
+  }
+  return { overlaps, outside, limitLabels, measured };
+})()";
+
+#[test]
+fn chart_texts_do_not_overlap_and_limit_labels_stay_out_of_the_plot() {
+    let Some(chromium) = chromium_or_skip() else { return };
+    let robot = paper_robot();
+    // The projection scheme's gain puts joints on their rate limit: the rate charts draw
+    // their limit lines, with the projection's series up against them.
+    let mut runs = vec![tracking_run(&robot, "pinv", false, RATE_LIMIT), tracking_run(&robot, "projection", true, RATE_LIMIT)];
+    runs[1].smoothed = Some(resampled(&runs[1]));
+    let page = artifacts().join("text-layout.html");
+    write_html(&page, &paper_report(&robot, runs)).unwrap();
+    let mut browser = Browser::launch(&chromium, WIDTH, HEIGHT).unwrap();
+    browser.open(&format!("file://{}", page.display())).unwrap();
+    wait_until(&mut browser, "typeof window.rpViewer === 'object' && window.rpViewer.state().frames > 0");
+    let layout = browser.evaluate(TEXT_LAYOUT).unwrap();
+    assert!(number(&layout["measured"]) > 200.0, "texts laid out: {}", layout["measured"]);
+    assert_eq!(layout["overlaps"].as_array().unwrap().len(), 0, "overlapping texts: {}", layout["overlaps"]);
+    assert_eq!(layout["outside"].as_array().unwrap().len(), 0, "texts outside their chart: {}", layout["outside"]);
+    let labels = layout["limitLabels"].as_array().unwrap();
+    assert!(labels.len() >= 4, "limit labels drawn: {labels:?}");
+    for label in labels {
+        assert!(number(&label[1]) >= number(&label[2]), "a limit label inside the plot, where series cover it: {label}");
+    }
+    let errors = browser.errors();
+    assert!(errors.is_empty(), "console errors:\n{}", errors.join("\n"));
+}

@@ -112,6 +112,11 @@ pub(super) fn method_name(method: SmoothingMethod) -> &'static str {
     }
 }
 
+/// Escapes text for a Markdown table cell or paragraph: `\` and `|` (which would end a cell).
+pub(super) fn markdown_escape(text: &str) -> String {
+    text.replace('\\', "\\\\").replace('|', "\\|")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

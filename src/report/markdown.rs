@@ -5,16 +5,12 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use super::format::markdown_escape as escape;
 use super::narrative::Narrative;
 use super::cells::Row;
 use super::table::FigureTable;
 use super::{ReportInput, RunSummary, subtitle, write_document};
 use crate::error::Result;
-
-/// Escapes text for a Markdown table cell or paragraph: `\` and `|` (which would end a cell).
-pub(super) fn escape(text: &str) -> String {
-    text.replace('\\', "\\\\").replace('|', "\\|")
-}
 
 /// The Markdown report for `input`. Fails, like [`super::render_html`], when the input is
 /// inconsistent.

@@ -7,8 +7,7 @@
 
 use std::fmt::Write as _;
 
-use super::format::{figure, time};
-use super::markdown::escape;
+use super::format::{figure, markdown_escape as escape, time};
 use crate::error::{Error, Result};
 use crate::robot::Robot;
 use crate::svg;
