@@ -77,6 +77,25 @@ pub struct LimitLine {
     pub forbidden: Forbidden,
 }
 
+/// A horizontal reference band between two values (a bracket on a figure), shaded under the
+/// series, its ends drawn as thin lines, named in the legend (bands of the same name share an
+/// entry) and labelled in the right margin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// Lower end, in the chart's display unit.
+    pub lo: f64,
+    /// Upper end (≥ `lo`), in the chart's display unit.
+    pub hi: f64,
+    /// Legend name.
+    pub name: String,
+    /// Short label drawn in the right margin beside the band.
+    pub label: String,
+}
+
+/// Colour of reference bands: a mid grey, apart from the series' palette and the limits'
+/// near-black.
+const BAND_COLOR: &str = "#8a8f98";
+
 /// Colour of limit lines, their labels and their hatching: near-black, which no series uses
 /// (series take the report's controller palette or greys lighter than this).
 pub(crate) const LIMIT_COLOR: &str = "#1b1b1b";
@@ -94,6 +113,8 @@ pub(crate) enum Stroke {
     Dashed,
     /// A limit line's style.
     Limit,
+    /// A reference band's shading.
+    Band,
 }
 
 /// One legend entry: a sample line and a name.
@@ -131,6 +152,8 @@ pub struct LineChart<'a> {
     pub series: Vec<Series<'a>>,
     /// Limit lines; each one's value is included in the y range.
     pub limits: Vec<LimitLine>,
+    /// Reference bands, drawn under the series; each one's ends are included in the y range.
+    pub bands: Vec<Band>,
     /// Short notes drawn right-aligned just above the plot (e.g. limits outside the range).
     pub notes: Vec<String>,
 }
@@ -411,6 +434,7 @@ pub(crate) fn header(title: &str, legend: &[LegendEntry], width: f64) -> (String
             Stroke::Solid => String::from(r#" stroke-width="2.5""#),
             Stroke::Dashed => String::from(r#" stroke-width="2.5" stroke-dasharray="4 3""#),
             Stroke::Limit => format!(r#" stroke-width="1.8" stroke-dasharray="{LIMIT_DASH}""#),
+            Stroke::Band => String::from(r#" stroke-width="8" stroke-opacity="0.35""#),
         };
         let _ = write!(
             svg,
@@ -606,12 +630,20 @@ impl LineChart<'_> {
         if !self.limits.is_empty() {
             legend.push(LegendEntry { name: "limit".to_string(), color: LIMIT_COLOR.to_string(), stroke: Stroke::Limit });
         }
+        for band in &self.bands {
+            if !legend.iter().any(|e| e.name == band.name) {
+                legend.push(LegendEntry { name: band.name.clone(), color: BAND_COLOR.to_string(), stroke: Stroke::Band });
+            }
+        }
         let (header_svg, rows) = header(&self.title, &legend, self.size.0);
 
         let x_range = min_max(self.series.iter().flat_map(|s| s.x.iter().copied())).unwrap_or((0.0, 1.0));
         let y_values = self.series.iter().flat_map(|s| s.y.iter().copied());
         let y_values: Vec<f64> = match self.y_scale {
-            ScaleKind::Linear => y_values.chain(self.limits.iter().map(|l| l.value)).collect(),
+            ScaleKind::Linear => y_values
+                .chain(self.limits.iter().map(|l| l.value))
+                .chain(self.bands.iter().flat_map(|b| [b.lo, b.hi]))
+                .collect(),
             ScaleKind::Log => y_values.filter(|&v| v > 0.0).collect(),
         };
         let (mut y_lo, mut y_hi) = min_max(y_values.into_iter()).unwrap_or((0.0, 1.0));
@@ -630,9 +662,10 @@ impl LineChart<'_> {
             (y_lo, y_hi) = (if at_zero(y_lo) { y_lo } else { y_lo - pad }, if at_zero(y_hi) { y_hi } else { y_hi + pad });
         }
         let notes_height = if self.notes.is_empty() { 0.0 } else { NOTE_ROW };
-        // The limit labels' column right of the plot.
-        let label_width = self.limits.iter().flat_map(|l| [&l.name, &l.value_label]).map(|t| text_width(t, LIMIT_FONT)).fold(0.0, f64::max);
-        let right_margin = if self.limits.is_empty() { RIGHT_MARGIN } else { RIGHT_MARGIN.max(label_width + 10.0) };
+        // The limit and band labels' column right of the plot.
+        let margin_texts = self.limits.iter().flat_map(|l| [&l.name, &l.value_label]).chain(self.bands.iter().map(|b| &b.label));
+        let label_width = margin_texts.map(|t| text_width(t, LIMIT_FONT)).fold(0.0, f64::max);
+        let right_margin = if label_width == 0.0 { RIGHT_MARGIN } else { RIGHT_MARGIN.max(label_width + 10.0) };
         let frame0 = plot_frame(self.size, rows, notes_height, 1, right_margin);
         let y_target = ((frame0.bottom - frame0.top) / Y_TICK_SPACING).round() as usize;
         let y_axis = Axis::new(self.y_scale, y_lo, y_hi, y_target, self.y_scale == ScaleKind::Linear);
@@ -667,6 +700,34 @@ impl LineChart<'_> {
                 frame.right - frame.left,
                 (py - edge).abs(),
                 escape(&self.id)
+            );
+        }
+        // Band labels from the top down, each at least a line below the one above it.
+        let mut bands: Vec<&Band> = self.bands.iter().collect();
+        bands.sort_by(|a, b| b.hi.total_cmp(&a.hi));
+        let mut label_floor = f64::NEG_INFINITY;
+        for band in bands {
+            let (top, bottom) = (y_axis.map(band.hi), y_axis.map(band.lo));
+            let label_y = (0.5 * (top + bottom) + 0.35 * LIMIT_FONT).max(label_floor + LIMIT_FONT + 2.0);
+            label_floor = label_y;
+            let _ = write!(
+                svg,
+                r#"<text class="band-label" x="{:.1}" y="{label_y:.1}" font-size="{LIMIT_FONT}" fill="{LIMIT_COLOR}">{}</text>"#,
+                frame.right + 5.0,
+                escape(&band.label)
+            );
+            let _ = write!(
+                svg,
+                r#"<g class="band"><rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{BAND_COLOR}" fill-opacity="0.35"/><line x1="{:.1}" y1="{top:.1}" x2="{:.1}" y2="{top:.1}" stroke="{BAND_COLOR}"/><line x1="{:.1}" y1="{bottom:.1}" x2="{:.1}" y2="{bottom:.1}" stroke="{BAND_COLOR}"/></g>"#,
+                frame.left,
+                // At least a pixel high, so that a closed bracket stays visible.
+                top.min(bottom - 1.0),
+                frame.right - frame.left,
+                (bottom - top).max(1.0),
+                frame.left,
+                frame.right,
+                frame.left,
+                frame.right
             );
         }
         axes(&mut svg, frame, &x_axis, &y_axis, &self.x_title, &self.y_title, self.size);

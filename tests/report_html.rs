@@ -603,6 +603,14 @@ fn the_starts_and_bound_sections_are_drawn_from_the_input_in_both_documents() {
         let line = format!("{} reaches {:.1} % of it", run.controller, 100.0 * min_w / upper);
         assert!(md[bound..].contains(&line) && html.contains(&line), "{line}");
     }
+    // The chart draws both brackets as bands, labelled right of the plot.
+    let best = chart(&html, "chart-best-possible");
+    assert_eq!(best.matches(r#"<g class="band">"#).count(), 2);
+    assert_eq!(best.matches(r#"<path class="series""#).count(), input.runs.len());
+    let plot_right: f64 = attribute(best, "data-plot-right").unwrap().parse().unwrap();
+    for (_, label) in elements(best, r#"<text class="band-label""#) {
+        assert!(attribute(label, "x").unwrap().parse::<f64>().unwrap() > plot_right);
+    }
     let main_end = html.find("</main>").unwrap();
     let (html_starts, html_bound) = (html.find(r#"<section id="starts">"#).unwrap(), html.find(r#"<section id="best-possible">"#).unwrap());
     assert!(html_starts < html_bound && html_bound < main_end, "both in the main column");

@@ -9,9 +9,9 @@
 use std::fmt::Write as _;
 
 use super::RunSeries;
-use super::charts::controller_color;
+use super::charts::{WIDE, run_series};
 use crate::error::{Error, Result};
-use crate::svg::escape;
+use crate::svg::{Band, LineChart, ScaleKind, escape};
 
 /// The best possible min w of a problem's start rule and, when computed, of a free start: the
 /// global programme's bracket, as the report shows it.
@@ -92,23 +92,19 @@ pub fn lines(bound: &BoundFigures, unit: &str, runs: &[RunSeries]) -> Vec<String
 pub(super) fn markdown_section(bound: &BoundFigures, unit: &str, runs: &[RunSeries]) -> String {
     let mut md = String::from("\n## Best possible min w (global programme)\n\n| | |\n| --- | --- |\n");
     for line in lines(bound, unit, runs) {
+        let line = line.replace("^3", "³");
         let (head, rest) = line.split_once(": ").map_or((line.as_str(), ""), |(h, r)| (h, r));
         let _ = writeln!(md, "| {} | {} |", head.replace('|', "\\|"), rest.replace('|', "\\|"));
     }
     md
 }
 
-/// Chart size (px) of the HTML section's manipulability chart.
-const WIDTH: f64 = 720.0;
-const HEIGHT: f64 = 260.0;
-const MARGIN: f64 = 48.0;
-
 /// The `report.html` section: [`lines`] as a table, and every run's manipulability against
-/// time with the bracket drawn as two dashed lines (the band between them shaded).
+/// time with the brackets drawn as shaded bands.
 pub(super) fn html_section(bound: &BoundFigures, unit: &str, runs: &[RunSeries]) -> String {
     let mut html = String::from("<section id=\"best-possible\"><h2>Best possible min w (global programme)</h2><table>");
     for line in lines(bound, unit, runs) {
-        let _ = write!(html, "<tr><td>{}</td></tr>", escape(&line));
+        let _ = write!(html, "<tr><td>{}</td></tr>", escape(&line.replace("^3", "³")));
     }
     html.push_str("</table>");
     html.push_str(&chart(bound, unit, runs));
@@ -116,46 +112,27 @@ pub(super) fn html_section(bound: &BoundFigures, unit: &str, runs: &[RunSeries])
     html
 }
 
-/// The SVG chart of [`html_section`].
+/// The chart of [`html_section`]: every run's manipulability with the start rule's bracket
+/// (and a free start's, when computed) as reference bands.
 fn chart(bound: &BoundFigures, unit: &str, runs: &[RunSeries]) -> String {
-    let t_end = runs.iter().filter_map(|r| r.t_s.last().copied()).fold(0.0, f64::max).max(1e-9);
-    let values = runs.iter().flat_map(|r| r.manipulability.iter().copied()).chain([bound.lower, bound.upper]);
-    let (low, high) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    let span = (high - low).max(1e-9);
-    let x = |t: f64| MARGIN + (WIDTH - 2.0 * MARGIN) * t / t_end;
-    let y = |w: f64| HEIGHT - MARGIN - (HEIGHT - 2.0 * MARGIN) * (w - low) / span;
-    let mut svg = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{WIDTH}\" height=\"{HEIGHT}\" role=\"img\" aria-label=\"manipulability and the best possible min w\">");
-    let (y_low, y_high) = (y(bound.lower), y(bound.upper));
-    let _ = write!(
-        svg,
-        "<rect x=\"{MARGIN}\" y=\"{y_high:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"#999\" fill-opacity=\"0.25\"/>",
-        WIDTH - 2.0 * MARGIN,
-        (y_low - y_high).max(0.5)
-    );
-    for (w, label) in [(bound.lower, "lower"), (bound.upper, "upper")] {
-        let _ = write!(
-            svg,
-            "<line x1=\"{MARGIN}\" x2=\"{:.2}\" y1=\"{:.2}\" y2=\"{:.2}\" stroke=\"#555\" stroke-dasharray=\"4 3\"><title>best possible min w, {label}: {w:.2}</title></line>",
-            WIDTH - MARGIN,
-            y(w),
-            y(w)
-        );
+    let name = String::from("best possible min w");
+    let mut bands = vec![Band { lo: bound.lower, hi: bound.upper, name: name.clone(), label: "this start".into() }];
+    if let Some(free) = bound.free {
+        bands.push(Band { lo: free.lower, hi: free.upper, name, label: "free start".into() });
     }
-    // In each run's colour on the rest of the page.
-    for (i, run) in runs.iter().enumerate() {
-        let colour = controller_color(i);
-        let points: Vec<String> = run.t_s.iter().zip(&run.manipulability).map(|(&t, &w)| format!("{:.2},{:.2}", x(t), y(w))).collect();
-        let _ = write!(svg, "<polyline fill=\"none\" stroke=\"{colour}\" points=\"{}\"><title>{}</title></polyline>", points.join(" "), escape(&run.controller));
+    LineChart {
+        id: "chart-best-possible".into(),
+        title: "Manipulability against the best possible min w".into(),
+        x_title: "time (s)".into(),
+        y_title: format!("w ({unit}³)"),
+        size: WIDE,
+        y_scale: ScaleKind::Linear,
+        y_from_zero: true,
+        y_min_span: 0.0,
+        series: run_series(runs, |run| run.manipulability.clone()),
+        limits: Vec::new(),
+        bands,
+        notes: Vec::new(),
     }
-    let _ = write!(
-        svg,
-        "<text x=\"4\" y=\"{:.2}\" font-size=\"11\">{high:.0}</text><text x=\"4\" y=\"{:.2}\" font-size=\"11\">{low:.0}</text><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"11\">t = {t_end:.1} s; w ({}^3), bracket dashed</text>",
-        y(high) + 4.0,
-        y(low),
-        MARGIN,
-        HEIGHT - 8.0,
-        unit
-    );
-    svg.push_str("</svg>");
-    svg
+    .render()
 }

@@ -14,7 +14,7 @@ pub(super) fn controller_color(index: usize) -> &'static str {
 }
 
 /// Size of the full-width charts (viewBox px).
-const WIDE: (f64, f64) = (980.0, 300.0);
+pub(super) const WIDE: (f64, f64) = (980.0, 300.0);
 /// Size of the half-width charts.
 const HALF: (f64, f64) = (480.0, 280.0);
 /// Size of the per-joint charts.
@@ -67,6 +67,7 @@ impl Charts {
             y_min_span: 0.0,
             series: run_series(runs, |run| run.manipulability.clone()),
             limits: Vec::new(),
+            bands: Vec::new(),
             notes: Vec::new(),
         }
         .render();
@@ -161,6 +162,7 @@ fn error_chart(id: &str, title: &str, x_title: &str, y_title: &str, series: Vec<
         y_min_span: 0.0,
         series,
         limits: Vec::new(),
+        bands: Vec::new(),
         notes: Vec::new(),
     }
     .render()
@@ -248,6 +250,7 @@ fn smoothing_time_chart(runs: &[RunSeries]) -> Option<String> {
             y_min_span: 0.0,
             series,
             limits: Vec::new(),
+            bands: Vec::new(),
             notes: Vec::new(),
         }
         .render(),
@@ -271,7 +274,7 @@ fn seam_deviation_chart(input: &ReportInput<'_>) -> Option<String> {
 }
 
 /// One solid series per run with `values` against its time.
-fn run_series<'a>(runs: &'a [RunSeries], values: impl Fn(&RunSeries) -> Vec<f64>) -> Vec<Series<'a>> {
+pub(super) fn run_series<'a>(runs: &'a [RunSeries], values: impl Fn(&RunSeries) -> Vec<f64>) -> Vec<Series<'a>> {
     runs.iter()
         .enumerate()
         .map(|(i, run)| Series { name: &run.controller, color: controller_color(i), x: &run.t_s, y: values(run), dashed: false })
@@ -331,6 +334,7 @@ fn joint_position_chart(input: &ReportInput<'_>, j: usize, id: &str, title: Stri
         y_min_span: min_span(input, joint),
         series,
         limits,
+        bands: Vec::new(),
         notes,
     }
     .render()
@@ -357,6 +361,7 @@ fn joint_rate_chart(input: &ReportInput<'_>, j: usize) -> String {
         y_min_span: min_span(input, joint),
         series,
         limits,
+        bands: Vec::new(),
         notes,
     }
     .render()
@@ -442,6 +447,7 @@ fn downhand_chart(input: &ReportInput<'_>) -> Option<String> {
                 value_label: format!("{}°", round_label(bound.to_degrees())),
                 forbidden: Forbidden::Above,
             }],
+            bands: Vec::new(),
             notes: Vec::new(),
         }
         .render(),
