@@ -1,9 +1,11 @@
 //! The comparison report: one self-contained HTML page with charts and a 3-D view of the cell,
 //! and the same figures and findings as a Markdown file.
 //!
-//! The input is plain data ([`ReportInput`]: the robot, the seam and one [`RunSeries`] per
-//! controller), independent of how the controllers work, so that anything that produced a
-//! trajectory can be reported; [`RunSeries::from_trajectory`] and [`ReportInput::for_seam`]
+//! The input is plain data ([`ReportInput`]: the robot, the seam, one [`RunSeries`] per
+//! controller and, when there are any, the sections a command adds: how a `best_run` start
+//! rule chose each start ([`StartChoice`]) and the best possible min w ([`BoundFigures`])),
+//! independent of how the controllers work, so that anything that produced a trajectory can
+//! be reported; [`RunSeries::from_trajectory`] and [`ReportInput::for_seam`]
 //! make it from the planner's output. [`RunSummary`] computes every figure of one run — the one
 //! place they are computed: the console summary of `run` and `compare`, the table of
 //! `report.md` and the table of `report.html` all show its fields. [`render_markdown`] and
