@@ -7,8 +7,9 @@ mod report_support;
 use report_support::{DT, paper_report, paper_robot, resampled, smooth_run};
 use rp_planner::kinematics::forward_kinematics;
 use rp_planner::report::{
-    Bound, FRAME_ROTATION_QUANTUM, ReportInput, RunSeries, RunSummary, StepFlags, frame_length_quantum,
-    nearest_rank_percentile, render_html, render_markdown, write_html,
+    Bound, BoundFigures, FRAME_ROTATION_QUANTUM, FreeStartBound, ReportInput, RunSeries, RunSummary, StartChoice,
+    StartOption, StartRunFigures, StepFlags, frame_length_quantum, nearest_rank_percentile, render_html,
+    render_markdown, write_html,
 };
 use rp_planner::{Origin, Problem, Robot};
 use serde_json::Value;
@@ -199,11 +200,70 @@ fn limits_near_the_data_are_drawn_and_violations_counted() {
     assert!((amount - worst_by_hand).abs() < 1e-12 && amount > 0.19);
     assert_eq!(joint, 2);
 
-    let html = render_html(&ReportInput { title: "tight".into(), robot: &tight, seam: Vec::new(), runs: vec![run] }).unwrap();
+    let html = render_html(&ReportInput { title: "tight".into(), robot: &tight, seam: Vec::new(), runs: vec![run], starts: Vec::new(), bound: None }).unwrap();
     let waist = chart(&html, "chart-joint-3");
     assert!(waist.contains(r#"class="limit""#), "the violated limit is drawn");
-    assert!(waist.contains(&format!("max {}", (waist_max.to_degrees() * 1000.0).round() / 1000.0)));
+    let max_label = format!(">{}</text>", (waist_max.to_degrees() * 1000.0).round() / 1000.0);
+    assert!(waist.contains(">max</text>") && waist.contains(&max_label), "{waist}");
     assert!(html.contains(r#"class="bad""#), "the summary marks the violation");
+}
+
+/// The value of attribute `name` in the first tag of `element`.
+fn attribute<'a>(element: &'a str, name: &str) -> Option<&'a str> {
+    let tag = &element[..element.find('>')?];
+    let start = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+    Some(&tag[start..start + tag[start..].find('"')?])
+}
+
+/// Every element of `svg` that starts with `open` (up to and including its first `>`).
+fn elements<'a>(svg: &'a str, open: &str) -> Vec<(usize, &'a str)> {
+    svg.match_indices(open).map(|(at, _)| (at, &svg[at..at + svg[at..].find('>').unwrap() + 1])).collect()
+}
+
+#[test]
+fn limit_lines_have_a_style_of_their_own_above_the_series_and_labels_outside_the_plot() {
+    // The projection's rate chatters between its limits: the band of its series fills the
+    // chart up to both limit lines.
+    let robot = paper_robot();
+    let mut runs = three_runs(&robot, 100);
+    let limit = robot.joints[0].limits.velocity;
+    for (k, qd) in runs[1].qd.iter_mut().enumerate() {
+        qd[0] = if k % 2 == 0 { limit } else { -limit };
+    }
+    runs[1].smoothed = Some(resampled(&runs[1]));
+    let html = render_html(&paper_report(&robot, runs)).unwrap();
+    let rates = chart(&html, "chart-rate-1");
+    let plot_right: f64 = attribute(rates, "data-plot-right").unwrap().parse().unwrap();
+    let series = elements(rates, "<path class=\"series\"");
+    let limits = elements(rates, "<g class=\"limit\">");
+    assert_eq!((series.len(), limits.len()), (4, 2), "three runs, one smoothed, both limits drawn");
+    let series_style: Vec<(&str, Option<&str>)> =
+        series.iter().map(|(_, path)| (attribute(path, "stroke").unwrap(), attribute(path, "stroke-dasharray"))).collect();
+    for &(at, _) in &limits {
+        let group = &rates[at..at + rates[at..].find("</g>").unwrap()];
+        assert!(series.iter().all(|&(path_at, _)| path_at < at), "a limit is drawn after (above) every series");
+        let (_, line) = elements(group, "<line")[0];
+        let style = (attribute(line, "stroke").unwrap(), attribute(line, "stroke-dasharray"));
+        assert!(style.1.is_some(), "a limit line is dashed");
+        assert!(series_style.iter().all(|s| s.0 != style.0), "a colour no series has: {style:?} vs {series_style:?}");
+        assert!(series_style.iter().all(|s| s.1 != style.1), "a dash no series has: {style:?} vs {series_style:?}");
+        let labels = elements(group, "<text");
+        assert_eq!(labels.len(), 2, "name and value");
+        for (_, text) in labels {
+            let x: f64 = attribute(text, "x").unwrap().parse().unwrap();
+            assert!(x > plot_right, "label at x = {x}, inside the plot (right edge {plot_right})");
+        }
+    }
+    // The legend names the limit style.
+    let legend = elements(rates, "<g class=\"legend-entry\">");
+    let last = legend.last().unwrap().0;
+    let entry = &rates[last..last + rates[last..].find("</g>").unwrap()];
+    assert!(entry.contains(">limit</text>"), "{entry}");
+    let (_, line) = elements(entry, "<line")[0];
+    let (_, first_limit) = elements(&rates[limits[0].0..], "<line")[0];
+    for name in ["stroke", "stroke-dasharray"] {
+        assert_eq!(attribute(line, name), attribute(first_limit, name), "the legend shows the limit's {name}");
+    }
 }
 
 #[test]
@@ -297,7 +357,7 @@ fn a_chain_without_positioner_is_seen_from_its_own_base() {
         joint.positioner = false;
     }
     let runs = vec![smooth_run(&robot, "pinv", 0, 60)];
-    let html = render_html(&ReportInput { title: "arm only".into(), robot: &robot, seam: Vec::new(), runs: runs.clone() }).unwrap();
+    let html = render_html(&ReportInput { title: "arm only".into(), robot: &robot, seam: Vec::new(), runs: runs.clone(), starts: Vec::new(), bound: None }).unwrap();
     let data = embedded_data(&html);
     assert_eq!(data["world_frame"], 0);
     assert!(!html.contains(r#"id="chart-tilt""#));
@@ -488,4 +548,109 @@ fn smoothing_rows_appear_only_with_smoothing_and_long_series_are_thinned() {
     let path = &joint[joint.find(" d=\"").unwrap()..];
     let points = path[..path.find("\" ").unwrap()].matches('L').count() + 1;
     assert!(points < 4 * 320 && points > 2 * 200, "{points} points");
+}
+
+/// Two candidate starts for one controller: the greedy one fails, the second is chosen.
+fn start_choice(controller: &str) -> StartChoice {
+    let figures = StartRunFigures {
+        min_manipulability: 512.25,
+        min_step: 37,
+        min_time: 37.0 * DT,
+        max_position_error: 1e-5,
+        max_orientation_error: 2e-7,
+        smoothed_duration: Some(16.5),
+        smoothing_failed: false,
+        broken_bound: None,
+    };
+    StartChoice {
+        controller: controller.to_string(),
+        candidates: vec![
+            StartOption { label: "elbow up".into(), start_manipulability: 640.0, run: Err("leaves the seam at step 12 (t = 0.480 s)".into()) },
+            StartOption { label: "elbow down".into(), start_manipulability: 600.0, run: Ok(figures) },
+        ],
+        chosen: 1,
+        greedy: 0,
+        gain_over_greedy: None,
+    }
+}
+
+#[test]
+fn the_starts_and_bound_sections_are_drawn_from_the_input_in_both_documents() {
+    let robot = paper_robot();
+    let mut input = paper_report(&robot, three_runs(&robot, 80));
+    let plain_md = render_markdown(&input).unwrap();
+    let plain_html = render_html(&input).unwrap();
+    assert!(!plain_md.contains("## Starts") && !plain_html.contains(r#"<section id="starts">"#));
+    assert!(!plain_md.contains("Best possible") && !plain_html.contains(r#"id="best-possible""#));
+
+    input.starts = vec![start_choice("pinv"), start_choice("qp")];
+    let upper = 1.25 * input.runs.iter().flat_map(|r| r.manipulability.iter().copied()).fold(0.0, f64::max);
+    input.bound = Some(BoundFigures {
+        start_rule: "start tilt 0.0000 deg, any branch".into(),
+        lower: 0.9 * upper,
+        upper,
+        grid_deg: 0.25,
+        stopped: "tolerance reached".into(),
+        free: Some(FreeStartBound { lower: 1.1 * upper, upper: 1.2 * upper, start_tilt: 0.5 }),
+    });
+    let md = render_markdown(&input).unwrap();
+    let html = render_html(&input).unwrap();
+    // The sections come after everything the plain report has, in the main column.
+    assert!(md.starts_with(plain_md.trim_end()));
+    let starts = md.find("## Starts").expect("starts section");
+    let bound = md.find("## Best possible min w").expect("bound section");
+    assert!(starts < bound);
+    // One row per candidate and controller; the chosen ones marked.
+    let rows: Vec<&str> = md[starts..bound].lines().filter(|l| l.starts_with("| elbow")).collect();
+    assert_eq!(rows.len(), 4, "{rows:?}");
+    assert_eq!(rows.iter().filter(|r| r.ends_with("| **chosen** |")).count(), 2);
+    assert!(rows.iter().all(|r| r.starts_with("| elbow up |") == r.contains("leaves the seam at step 12")), "{rows:?}");
+    assert!(md[starts..bound].contains("pinv: elbow down, whose run has the largest min w (512.2500 in³) of the 1 that follow the seam; the greedy max_manipulability start elbow up does not follow the seam."));
+    // What each run reaches of the bracket, recomputed from its manipulability.
+    for run in &input.runs {
+        let min_w = run.manipulability.iter().copied().fold(f64::INFINITY, f64::min);
+        let line = format!("{} reaches {:.1} % of it", run.controller, 100.0 * min_w / upper);
+        assert!(md[bound..].contains(&line) && html.contains(&line), "{line}");
+    }
+    // The chart draws both brackets as bands, labelled right of the plot.
+    let best = chart(&html, "chart-best-possible");
+    assert_eq!(best.matches(r#"<g class="band">"#).count(), 2);
+    assert_eq!(best.matches(r#"<path class="series""#).count(), input.runs.len());
+    let plot_right: f64 = attribute(best, "data-plot-right").unwrap().parse().unwrap();
+    for (_, label) in elements(best, r#"<text class="band-label""#) {
+        assert!(attribute(label, "x").unwrap().parse::<f64>().unwrap() > plot_right);
+    }
+    let main_end = html.find("</main>").unwrap();
+    let (html_starts, html_bound) = (html.find(r#"<section id="starts">"#).unwrap(), html.find(r#"<section id="best-possible">"#).unwrap());
+    assert!(html_starts < html_bound && html_bound < main_end, "both in the main column");
+    assert_eq!(html[html_starts..html_bound].matches("<tr class=\"chosen\">").count(), 2);
+
+    // A choice naming a candidate it does not have is refused, not a panic.
+    input.starts[1].chosen = 2;
+    let error = render_html(&input).unwrap_err().to_string();
+    assert!(error.contains("qp") && error.contains("chosen"), "{error}");
+    input.starts[1].chosen = 1;
+    input.bound.as_mut().unwrap().lower = f64::NAN;
+    assert!(render_markdown(&input).is_err());
+}
+
+#[test]
+fn a_start_whose_run_breaks_a_bound_says_which_and_is_not_counted_as_holding() {
+    let mut choice = start_choice("projection");
+    let mut breaking = choice.candidates[1].clone();
+    breaking.label = "wrist flip".into();
+    if let Ok(figures) = &mut breaking.run {
+        figures.min_manipulability = 900.0; // larger than the chosen run's, but it breaks a limit
+        figures.broken_bound = Some("position limit: joint 6 `wrist_pitch` up to 47.8062 deg past its max (step 264)".into());
+    }
+    choice.candidates.push(breaking);
+    let robot = paper_robot();
+    let text = rp_planner::report::starts_text(&robot, &choice);
+    let line = text.lines().find(|l| l.contains("wrist flip")).expect("a line per candidate");
+    assert!(line.contains("run min w 900.0000 in^3 at step 37; breaks position limit: joint 6 `wrist_pitch`"), "{line}");
+    assert!(text.lines().next().unwrap().contains("of the 1 of 2 following the seam that hold every limit and bound"), "{text}");
+    let mut input = paper_report(&robot, three_runs(&robot, 80));
+    input.starts = vec![choice];
+    let markdown = render_markdown(&input).expect("renders");
+    assert!(markdown.contains("| breaks position limit: joint 6"), "{markdown}");
 }

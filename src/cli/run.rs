@@ -101,7 +101,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     for outcome in &outcomes {
         let run = &outcome.run;
         if let Some(selection) = &outcome.selection {
-            console.push_str(&starts_text(&problem.robot, selection));
+            console.push_str(&starts_text(&problem.robot, &super::compare::start_choice(selection)));
         }
         let mut files = run.csv_files(&problem.robot)?;
         files.extend(export_files(run, &problem.robot, args.export)?);

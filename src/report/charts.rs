@@ -1,9 +1,9 @@
-//! The report's charts, built from a validated [`ReportInput`] with [`super::svg`].
+//! The report's charts, built from a validated [`ReportInput`] with the crate's SVG primitives (`crate::svg`).
 //!
 //! Revolute joints are shown in degrees (deg, deg/s), prismatic ones in the length unit.
 
-use super::svg::{EventRow, EventStrip, Forbidden, Histogram, HistogramSeries, LimitLine, LineChart, ScaleKind, Series};
-use super::{ReportInput, RunSeries, SmoothedSeries, StepFlags, world_frame_index};
+use crate::svg::{EventRow, EventStrip, Forbidden, Histogram, HistogramSeries, LimitLine, LineChart, ScaleKind, Series};
+use super::{ReportInput, RunSeries, SmoothedSeries, StepFlags, nearest_rank_percentile, world_frame_index};
 use crate::kinematics::JointKind;
 use crate::robot::Joint;
 
@@ -14,7 +14,7 @@ pub(super) fn controller_color(index: usize) -> &'static str {
 }
 
 /// Size of the full-width charts (viewBox px).
-const WIDE: (f64, f64) = (980.0, 300.0);
+pub(super) const WIDE: (f64, f64) = (980.0, 300.0);
 /// Size of the half-width charts.
 const HALF: (f64, f64) = (480.0, 280.0);
 /// Size of the per-joint charts.
@@ -67,6 +67,7 @@ impl Charts {
             y_min_span: 0.0,
             series: run_series(runs, |run| run.manipulability.clone()),
             limits: Vec::new(),
+            bands: Vec::new(),
             notes: Vec::new(),
         }
         .render();
@@ -110,7 +111,12 @@ impl Charts {
             series: runs
                 .iter()
                 .enumerate()
-                .map(|(i, run)| HistogramSeries { name: &run.controller, color: controller_color(i), values: &commanded[i] })
+                .map(|(i, run)| HistogramSeries {
+                    name: &run.controller,
+                    color: controller_color(i),
+                    values: &commanded[i],
+                    median: median(&commanded[i]),
+                })
                 .collect(),
         }
         .render();
@@ -130,7 +136,7 @@ impl Charts {
             flags: flag_strip(runs),
             smoothing_time: smoothing_time_chart(runs),
             seam_deviation: seam_deviation_chart(input),
-            downhand: super::downhand::chart(input),
+            downhand: downhand_chart(input),
             solve_time,
             joints,
             rates,
@@ -156,6 +162,7 @@ fn error_chart(id: &str, title: &str, x_title: &str, y_title: &str, series: Vec<
         y_min_span: 0.0,
         series,
         limits: Vec::new(),
+        bands: Vec::new(),
         notes: Vec::new(),
     }
     .render()
@@ -243,6 +250,7 @@ fn smoothing_time_chart(runs: &[RunSeries]) -> Option<String> {
             y_min_span: 0.0,
             series,
             limits: Vec::new(),
+            bands: Vec::new(),
             notes: Vec::new(),
         }
         .render(),
@@ -266,7 +274,7 @@ fn seam_deviation_chart(input: &ReportInput<'_>) -> Option<String> {
 }
 
 /// One solid series per run with `values` against its time.
-fn run_series<'a>(runs: &'a [RunSeries], values: impl Fn(&RunSeries) -> Vec<f64>) -> Vec<Series<'a>> {
+pub(super) fn run_series<'a>(runs: &'a [RunSeries], values: impl Fn(&RunSeries) -> Vec<f64>) -> Vec<Series<'a>> {
     runs.iter()
         .enumerate()
         .map(|(i, run)| Series { name: &run.controller, color: controller_color(i), x: &run.t_s, y: values(run), dashed: false })
@@ -326,6 +334,7 @@ fn joint_position_chart(input: &ReportInput<'_>, j: usize, id: &str, title: Stri
         y_min_span: min_span(input, joint),
         series,
         limits,
+        bands: Vec::new(),
         notes,
     }
     .render()
@@ -352,6 +361,7 @@ fn joint_rate_chart(input: &ReportInput<'_>, j: usize) -> String {
         y_min_span: min_span(input, joint),
         series,
         limits,
+        bands: Vec::new(),
         notes,
     }
     .render()
@@ -379,7 +389,7 @@ fn limits_near_data(series: &[Series<'_>], min: f64, max: f64, unit: &str) -> (V
         [(min, "min", Forbidden::Below, lo - min), (max, "max", Forbidden::Above, max - hi)]
     {
         if distance <= reach {
-            limits.push(LimitLine { value, label: format!("{name} {}", round_label(value)), forbidden });
+            limits.push(LimitLine { value, name: name.to_string(), value_label: round_label(value), forbidden });
         } else {
             off_chart.push((name, value));
         }
@@ -394,8 +404,52 @@ fn limits_near_data(series: &[Series<'_>], min: f64, max: f64, unit: &str) -> (V
 }
 
 /// A limit value shown with at most 3 decimals and no trailing zeros.
-fn round_label(value: f64) -> String {
+pub(super) fn round_label(value: f64) -> String {
     let text = format!("{value:.3}");
     let text = text.trim_end_matches('0').trim_end_matches('.');
     if text == "-0" { "0".to_string() } else { text.to_string() }
+}
+
+/// The nearest-rank median of `values` (as the summary's solve-time median); 0 when empty.
+fn median(values: &[f64]) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    nearest_rank_percentile(&sorted, 50.0)
+}
+
+/// The angle of every run with a downhand series, against the bound.
+fn downhand_chart(input: &ReportInput<'_>) -> Option<String> {
+    let bound = input.runs.iter().find_map(|r| r.downhand.as_ref())?.max_angle;
+    let series = input
+        .runs
+        .iter()
+        .enumerate()
+        .filter_map(|(i, run)| {
+            let d = run.downhand.as_ref()?;
+            let y = d.angle.iter().map(|a| a.to_degrees()).collect();
+            Some(Series { name: run.controller.as_str(), color: controller_color(i), x: &run.t_s, y, dashed: false })
+        })
+        .collect();
+    Some(
+        LineChart {
+            id: "chart-downhand".into(),
+            title: "Torch axis to gravity".into(),
+            x_title: "time (s)".into(),
+            y_title: "angle (deg)".into(),
+            size: (980.0, 300.0),
+            y_scale: ScaleKind::Linear,
+            y_from_zero: true,
+            y_min_span: 0.0,
+            series,
+            limits: vec![LimitLine {
+                value: bound.to_degrees(),
+                name: "max".into(),
+                value_label: format!("{}°", round_label(bound.to_degrees())),
+                forbidden: Forbidden::Above,
+            }],
+            bands: Vec::new(),
+            notes: Vec::new(),
+        }
+        .render(),
+    )
 }
