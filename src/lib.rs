@@ -165,6 +165,7 @@ pub mod report;
 pub mod robot;
 pub mod run_problem;
 pub mod seam;
+pub mod search;
 pub mod task;
 pub mod smoothing;
 pub mod start_rule;

@@ -10,8 +10,8 @@
 
 use nalgebra::{Rotation3, Vector3};
 
-pub use crate::task::TaskMode;
 use crate::kinematics::{Pose, rotation_vector};
+use crate::task::TaskMode;
 
 /// Largest rotation (rad) between two consecutive seam poses: near a half turn the direction
 /// of the slerp is undefined.

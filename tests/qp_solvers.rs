@@ -240,7 +240,8 @@ fn clarabels_iteration_column_is_its_own_count_and_its_limit_a_flagged_fallback(
     // Clarabel on the same program (Clarabel has no warm start, so a reused solver must take
     // exactly as many), and the rate is the same.
     let problem = shipped("paper_example1.toml");
-    let (seam, start) = seam_and_start(&problem).expect("seam and start");
+    let run_problem = problem.run_problem().expect("seam and start");
+    let (seam, start) = (&run_problem.seam, run_problem.start);
     let settings = problem.controller;
     assert_eq!(settings.qp.solver, QpSolverKind::Clarabel);
     let limits = JointLimitSet::new(&problem.robot, &settings.qp.damper());

@@ -24,7 +24,7 @@ use clarabel::solver::{
 };
 
 use super::box_qp::{BoxQp, TrackingQp};
-use super::qp::{QpFailure, QpSettings};
+use super::qp_settings::{QpFailure, QpSettings};
 use super::StepOutcome;
 use crate::downhand::BOUND_PENALTY;
 use crate::error::{Error, Result};

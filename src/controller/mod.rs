@@ -20,6 +20,7 @@ pub mod clarabel_solver;
 pub mod pinv;
 pub mod projection;
 pub mod qp;
+mod qp_settings;
 
 use std::fmt;
 
@@ -30,7 +31,7 @@ use crate::error::Result;
 use crate::kinematics::{Chain, Configuration, JointVector, Pose};
 use crate::limits::JointLimitSet;
 use crate::robot::Robot;
-use crate::seam::TaskMode;
+use crate::task::TaskMode;
 use crate::task::Task;
 
 pub use pinv::PinvController;

@@ -9,7 +9,7 @@ use super::{
     Controller, ControllerKind, StepInput, StepKinematics, StepOutput, StepStatus, task_residual,
 };
 use crate::kinematics::{Jacobian, MAX_JOINTS};
-use crate::seam::TaskMode;
+use crate::task::TaskMode;
 
 /// `J⁺`, n×6 padded to [`MAX_JOINTS`]×6.
 pub type PseudoInverse = SMatrix<f64, MAX_JOINTS, 6>;

@@ -11,7 +11,7 @@ use super::{
     Controller, ControllerKind, StepInput, StepKinematics, StepOutput, StepStatus, task_residual,
 };
 use crate::kinematics::JointVector;
-use crate::seam::TaskMode;
+use crate::task::TaskMode;
 
 /// The largest `k ≥ 0` with `|a_j + k b_j| ≤ limit_j` for every joint `j < dof`, or `None`
 /// when `|a_j| > limit_j` for some `j` (no `k` helps). `f64::INFINITY` when `b = 0`.

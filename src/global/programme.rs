@@ -13,6 +13,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::layer::{JOINTS, Joints, Layer, Sample, Sampler, TILT, build_layer};
+use crate::search::golden_section_min;
 use crate::error::{Error, Result};
 use crate::ik::{Branch, IkSolutions, TableRoot, wrap_angle};
 use crate::kinematics::{Configuration, JointVector, Pose};
@@ -411,21 +412,7 @@ fn refine_peak(sampler: &Sampler, pose: &Pose, tilt: f64, sample: &Sample, famil
         buffer.solutions().iter().find(matches).map_or(f64::NEG_INFINITY, |s| s.manipulability)
     };
     let centre = if family { sample.q[0] } else { tilt };
-    let ratio = (5.0_f64.sqrt() - 1.0) / 2.0;
-    let (mut low, mut high) = (centre - grid_step, centre + grid_step);
-    let mut left = high - ratio * (high - low);
-    let mut right = low + ratio * (high - low);
-    let (mut at_left, mut at_right) = (w_at(left), w_at(right));
-    for _ in 0..REFINE_STEPS {
-        if at_left >= at_right {
-            (high, right, at_right) = (right, left, at_left);
-            left = high - ratio * (high - low);
-            at_left = w_at(left);
-        } else {
-            (low, left, at_left) = (left, right, at_right);
-            right = low + ratio * (high - low);
-            at_right = w_at(right);
-        }
-    }
-    sample.w.max(at_left).max(at_right)
+    // The largest w is the smallest −w.
+    let best = golden_section_min((centre - grid_step, centre + grid_step), REFINE_STEPS, &mut w_at, |w| -w);
+    sample.w.max(best)
 }

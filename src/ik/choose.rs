@@ -5,6 +5,7 @@ use super::closed_form::{ClosedForm, Metrics};
 use super::limits::{JointBounds, LimitMiss, fit_to_limits};
 use super::numerical::{NumericalIkSettings, numerical_ik, numerical_ik_solutions};
 use super::solution::{IkSolution, IkSolutions};
+use crate::search::golden_section_min;
 use crate::error::{Error, Result};
 use crate::kinematics::{Configuration, JointKind, JointVector, Pose};
 use crate::robot::Robot;
@@ -236,23 +237,7 @@ impl Judge<'_> {
             self.score(solution).ok()
         };
         let value = |result: &Option<(f64, JointVector)>| result.as_ref().map_or(f64::INFINITY, |r| r.0);
-        let ratio = (5.0_f64.sqrt() - 1.0) / 2.0;
-        let (mut low, mut high) = (start.q[0] - spacing, start.q[0] + spacing);
-        let mut left = high - ratio * (high - low);
-        let mut right = low + ratio * (high - low);
-        let (mut at_left, mut at_right) = (evaluate(left), evaluate(right));
-        for _ in 0..REFINE_STEPS {
-            if value(&at_left) <= value(&at_right) {
-                (high, right, at_right) = (right, left, at_left);
-                left = high - ratio * (high - low);
-                at_left = evaluate(left);
-            } else {
-                (low, left, at_left) = (left, right, at_right);
-                right = low + ratio * (high - low);
-                at_right = evaluate(right);
-            }
-        }
-        if value(&at_left) <= value(&at_right) { at_left } else { at_right }
+        golden_section_min((start.q[0] - spacing, start.q[0] + spacing), REFINE_STEPS, &mut evaluate, value)
     }
 }
 

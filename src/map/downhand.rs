@@ -19,6 +19,7 @@ use std::io::Write;
 use rayon::prelude::*;
 
 use super::definition::{MapDefinition, MapKind};
+use crate::search::golden_section_min;
 use crate::downhand::Downhand;
 use crate::error::{Error, Result};
 use crate::ik::{ClosedForm, IkSolutions, Metrics, TILT_JOINT, fit_to_limits};
@@ -102,31 +103,12 @@ fn best_point(robot: &Robot, solver: &ClosedForm, solutions: &mut IkSolutions, p
     }
     let mut best = best?;
     // Golden section on [tilt(k−1), tilt(k+1)], keeping the best value seen.
-    let (mut low, mut high) = (tilt_at(best_k.saturating_sub(1)), tilt_at((best_k + 1).min(steps)));
-    let ratio = (5f64.sqrt() - 1.0) / 2.0;
-    let value = |found: Option<(f64, JointVector)>| found.map_or(f64::INFINITY, |f| f.0);
-    let (mut a, mut b) = (high - ratio * (high - low), low + ratio * (high - low));
-    let (mut fa, mut fb) = (evaluate(a), evaluate(b));
-    for _ in 0..REFINE_ITERATIONS {
-        for found in [fa, fb].into_iter().flatten() {
-            if found.0 < best.0 {
-                best = found;
-            }
-        }
-        if value(fa) < value(fb) {
-            (high, b, fb) = (b, a, fa);
-            a = high - ratio * (high - low);
-            fa = evaluate(a);
-        } else {
-            (low, a, fa) = (a, b, fb);
-            b = low + ratio * (high - low);
-            fb = evaluate(b);
-        }
-    }
-    for found in [fa, fb].into_iter().flatten() {
-        if found.0 < best.0 {
-            best = found;
-        }
+    let bracket = (tilt_at(best_k.saturating_sub(1)), tilt_at((best_k + 1).min(steps)));
+    let value = |found: &Option<(f64, JointVector)>| found.map_or(f64::INFINITY, |f| f.0);
+    if let Some(refined) = golden_section_min(bracket, REFINE_ITERATIONS, &mut evaluate, value)
+        && refined.0 < best.0
+    {
+        best = refined;
     }
     let (angle, q) = best;
     Some(DownhandPoint { angle, q, manipulability: Configuration::new(&robot.chain, &q).manipulability() })
