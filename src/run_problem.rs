@@ -69,8 +69,8 @@ impl StartRule {
         match self {
             Self::Joints(q) => Ok(*q),
             Self::InverseKinematics { tilt, choice } => choose_solution(robot, first_pose, *tilt, choice),
-            Self::BestRun { tilt, tilt_joint } => {
-                greedy_start(robot, first_pose, *tilt, *tilt_joint)
+            Self::BestRun { tilt, .. } => {
+                greedy_start(robot, first_pose, *tilt)
             }
             Self::AnyTilt { choice } => any_tilt_start(robot, first_pose, choice),
         }

@@ -251,7 +251,7 @@ impl StartSelection {
 pub fn select_start(problem: &RunProblem, kind: ControllerKind, smoothing: CandidateSmoothing) -> Result<StartSelection> {
     let file = problem.file.clone();
     let seam = &problem.seam;
-    let StartRule::BestRun { tilt, tilt_joint } = problem.start_rule else {
+    let StartRule::BestRun { tilt, .. } = problem.start_rule else {
         return Err(Error::InvalidField {
             file,
             field: String::from("start.choose"),
@@ -259,7 +259,7 @@ pub fn select_start(problem: &RunProblem, kind: ControllerKind, smoothing: Candi
         });
     };
     let robot = &problem.robot;
-    let candidates = start_candidates(robot, &seam.first_pose(), tilt, tilt_joint).map_err(|error| {
+    let candidates = start_candidates(robot, &seam.first_pose(), tilt).map_err(|error| {
         Error::InvalidField { file: file.clone(), field: String::from("start.tilt"), reason: format!("seam.points[0]: {error}") }
     })?;
     let in_run = problem.in_run(kind);

@@ -78,7 +78,7 @@ fn example2_candidates_are_the_branches_numerical_ik_finds_too() {
     let pose = first_pose(&problem);
     let (tilt, tilt_joint) = best_run_rule(&problem);
     assert_eq!(tilt_joint, TILT_JOINT);
-    let candidates = start_candidates(robot, &pose, tilt, tilt_joint).expect("candidates");
+    let candidates = start_candidates(robot, &pose, tilt).expect("candidates");
     for candidate in &candidates {
         assert_reaches(robot, &candidate.q, &pose, 1e-9);
         let w = Configuration::new(&robot.chain, &candidate.q).manipulability();
@@ -109,7 +109,7 @@ fn family_candidates_reach_the_pose_and_include_the_refined_greedy_start() {
     let robot = &problem.robot;
     let pose = first_pose(&problem);
     let (tilt, tilt_joint) = best_run_rule(&problem);
-    let candidates = start_candidates(robot, &pose, tilt, tilt_joint).expect("candidates");
+    let candidates = start_candidates(robot, &pose, tilt).expect("candidates");
     for candidate in &candidates {
         assert_reaches(robot, &candidate.q, &pose, 1e-9);
     }
@@ -318,7 +318,7 @@ fn numerical_chains_take_the_distinct_numerical_solutions() {
     assert!(rp_planner::ik::ClosedForm::new(&problem.robot.chain).is_err());
     let pose = first_pose(&problem);
     let (tilt, tilt_joint) = best_run_rule(&problem);
-    let candidates = start_candidates(&problem.robot, &pose, tilt, tilt_joint).expect("candidates");
+    let candidates = start_candidates(&problem.robot, &pose, tilt).expect("candidates");
     assert!(candidates.len() >= 2, "{} candidates", candidates.len());
     for candidate in &candidates {
         assert!(candidate.label.starts_with("numerical #"));

@@ -3,12 +3,8 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use anyhow::Context;
-use rp_planner::ik::{
-    ClosedForm, IkSolutions, JointBounds, NumericalIkSettings, fit_to_limits, numerical_ik,
-    numerical_ik_solutions,
-};
-use rp_planner::{Configuration, Error, JointKind, JointVector, Pose, Robot};
+use rp_planner::ik::{IkMethod, PoseSolution, pose_solutions};
+use rp_planner::{JointKind, Pose, Robot};
 use serde::Serialize;
 
 /// Largest |angle| accepted in `--pose` and `--tilt` (deg): ten turns, as in problem files.
@@ -81,30 +77,16 @@ struct SolutionReport {
     orientation_error: f64,
 }
 
-/// What a solver says about one solution, before it is fitted into the limits.
-struct Found<'a> {
-    q: &'a JointVector,
-    branch: String,
-    manipulability: f64,
-    sigma_min: f64,
-    position_error: f64,
-    orientation_error: f64,
-}
-
 impl SolutionReport {
-    fn new(robot: &Robot, found: Found<'_>) -> Self {
-        let (q, within_limits) = match fit_to_limits(robot, found.q, found.q) {
-            Ok(fitted) => (fitted, true),
-            Err(_) => (*found.q, false),
-        };
+    fn new(robot: &Robot, solution: &PoseSolution) -> Self {
         Self {
-            q_rad: q.as_slice()[..robot.dof()].to_vec(),
-            within_limits,
-            manipulability: found.manipulability,
-            sigma_min: found.sigma_min,
-            branch: found.branch,
-            position_error: found.position_error,
-            orientation_error: found.orientation_error,
+            q_rad: solution.q.as_slice()[..robot.dof()].to_vec(),
+            within_limits: solution.within_limits,
+            manipulability: solution.manipulability,
+            sigma_min: solution.sigma_min,
+            branch: solution.branch.clone(),
+            position_error: solution.position_error,
+            orientation_error: solution.orientation_error,
         }
     }
 }
@@ -126,19 +108,23 @@ pub fn run(args: &IkArgs) -> anyhow::Result<()> {
         euler_deg[1].to_radians(),
         euler_deg[2].to_radians(),
     );
-    let tilt = args.tilt.to_radians();
-    let mut report = match ClosedForm::new(&robot.chain) {
-        Ok(solver) => closed_form_report(robot, &solver, &pose, tilt)?,
-        Err(Error::ClosedFormNotApplicable { reason }) => {
-            let mut report = numerical_report(robot, &pose, tilt)?;
-            report.closed_form_not_applicable = Some(reason);
-            report
-        }
-        Err(other) => return Err(other.into()),
+    let found = pose_solutions(robot, &pose, args.tilt.to_radians())?;
+    let (method, closed_form_not_applicable) = match found.method {
+        IkMethod::ClosedForm => ("closed_form", None),
+        IkMethod::Numerical(reason) => ("numerical", Some(reason)),
     };
-    report.position = position;
-    report.euler_zyx_deg = euler_deg;
-    report.tilt_deg = args.tilt;
+    let report = IkReport {
+        method,
+        length_unit: robot.length_unit.symbol(),
+        position,
+        euler_zyx_deg: euler_deg,
+        tilt_deg: args.tilt,
+        solutions: found.solutions.iter().map(|solution| SolutionReport::new(robot, solution)).collect(),
+        degenerate: found.free_joint.is_some(),
+        free_joint: found.free_joint.map(|j| robot.joints[j].name.clone()),
+        closed_form_not_applicable,
+        rejected: found.rejected,
+    };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
@@ -174,96 +160,6 @@ fn parse_pose(text: &str) -> anyhow::Result<([f64; 3], [f64; 3])> {
         );
     }
     Ok(([x, y, z], [alpha, beta, gamma]))
-}
-
-fn empty_report(robot: &Robot, method: &'static str) -> IkReport {
-    IkReport {
-        method,
-        length_unit: robot.length_unit.symbol(),
-        position: [0.0; 3],
-        euler_zyx_deg: [0.0; 3],
-        tilt_deg: 0.0,
-        solutions: Vec::new(),
-        degenerate: false,
-        free_joint: None,
-        closed_form_not_applicable: None,
-        rejected: 0,
-    }
-}
-
-fn closed_form_report(robot: &Robot, solver: &ClosedForm, pose: &Pose, tilt: f64) -> anyhow::Result<IkReport> {
-    let solutions: IkSolutions = solver.solve(pose, tilt).map_err(|error| match error {
-        Error::Unreachable(miss) => Error::Unreachable(miss.with_unit(robot.length_unit)),
-        other => other,
-    })?;
-    anyhow::ensure!(
-        !solutions.is_empty(),
-        "no closed-form branch reproduced the pose to 1e-9 ({} rejected as numerically inaccurate)",
-        solutions.rejected()
-    );
-    let mut report = empty_report(robot, "closed_form");
-    report.degenerate = solutions.is_degenerate();
-    report.free_joint = solutions.free_joint().map(|j| robot.joints[j].name.clone());
-    report.rejected = solutions.rejected();
-    for solution in solutions.solutions() {
-        let sigma_min = match solution.sigma_min {
-            Some(sigma_min) => sigma_min,
-            None => Configuration::new(&robot.chain, &solution.q).singular_values().smallest(),
-        };
-        report.solutions.push(SolutionReport::new(robot, Found {
-            q: &solution.q,
-            branch: solution.branch.to_string(),
-            manipulability: solution.manipulability,
-            sigma_min,
-            position_error: solution.position_error,
-            orientation_error: solution.orientation_error,
-        }));
-    }
-    sort_best_first(&mut report.solutions);
-    Ok(report)
-}
-
-/// Numerical IK from several seeded starts, the tilt (the second positioner joint) held fixed.
-fn numerical_report(robot: &Robot, pose: &Pose, tilt: f64) -> anyhow::Result<IkReport> {
-    let tilt_joint = robot
-        .joints
-        .iter()
-        .enumerate()
-        .filter(|(_, j)| j.positioner)
-        .nth(1)
-        .map(|(i, _)| i)
-        .with_context(|| format!("--tilt: the robot `{}` has no second positioner joint to tilt", robot.name.escape_debug()))?;
-    let bounds = JointBounds::from_robot(robot).with_fixed(tilt_joint, tilt);
-    let settings = NumericalIkSettings { seeds: 24, ..NumericalIkSettings::default() };
-    let found = numerical_ik_solutions(&robot.chain, &bounds, pose, &settings);
-    if found.is_empty() {
-        let best = numerical_ik(&robot.chain, &bounds, pose, None, &settings);
-        anyhow::bail!(
-            "pose out of reach (numerical inverse kinematics, {} starts): the closest configuration misses by {:.4} {} and {:.4} deg",
-            settings.seeds,
-            best.position_error,
-            robot.length_unit,
-            best.orientation_error.to_degrees()
-        );
-    }
-    let mut report = empty_report(robot, "numerical");
-    for outcome in &found {
-        let configuration = Configuration::new(&robot.chain, &outcome.q);
-        report.solutions.push(SolutionReport::new(robot, Found {
-            q: &outcome.q,
-            branch: String::from("numerical"),
-            manipulability: configuration.manipulability(),
-            sigma_min: configuration.singular_values().smallest(),
-            position_error: outcome.position_error,
-            orientation_error: outcome.orientation_error,
-        }));
-    }
-    sort_best_first(&mut report.solutions);
-    Ok(report)
-}
-
-fn sort_best_first(solutions: &mut [SolutionReport]) {
-    solutions.sort_by(|a, b| b.manipulability.total_cmp(&a.manipulability));
 }
 
 fn to_text(robot: &Robot, report: &IkReport) -> String {

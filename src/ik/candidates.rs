@@ -13,10 +13,8 @@
 //! numerical chain, the solution with the highest manipulability). `[start] choose = "best_run"`
 //! ([`crate::start_rule`]) plans the seam from each.
 
-use super::{
-    ClosedForm, FAMILY_SAMPLES, IkSolution, IkSolutions, JointBounds, Metrics, NUMERICAL_SEEDS, NumericalIkSettings,
-    fit_to_limits, numerical_ik, numerical_ik_solutions, refine_family_sample, wrap_angle,
-};
+use super::choose::numerical_solutions_at_tilt;
+use super::{ClosedForm, FAMILY_SAMPLES, IkSolution, IkSolutions, Metrics, fit_to_limits, refine_family_sample, wrap_angle};
 use crate::error::{Error, Result};
 use crate::kinematics::{Configuration, JointKind, JointVector, Pose};
 use crate::robot::Robot;
@@ -37,17 +35,17 @@ pub struct StartCandidate {
     pub manipulability: f64,
 }
 
-/// Every candidate start of `pose` with joint `tilt_joint` held at `tilt` (rad), within the
+/// Every candidate start of `pose` with the robot's tilt joint held at `tilt` (rad), within the
 /// joint limits, the greedy one first, then highest manipulability first, duplicates dropped
 /// (see the module docs).
 ///
 /// Fails with [`Error::Unreachable`] when the pose is out of reach, with
 /// [`Error::NoSolutionWithinLimits`] when no solution fits the limits, and with
 /// [`Error::InvalidInput`] when numerical inverse kinematics finds no solution.
-pub fn start_candidates(robot: &Robot, pose: &Pose, tilt: f64, tilt_joint: usize) -> Result<Vec<StartCandidate>> {
+pub fn start_candidates(robot: &Robot, pose: &Pose, tilt: f64) -> Result<Vec<StartCandidate>> {
     let (mut candidates, greedy) = match ClosedForm::new(&robot.chain) {
         Ok(solver) => closed_form_candidates(&solver.with_metrics(Metrics::Manipulability), robot, pose, tilt)?,
-        Err(_) => (numerical_candidates(robot, pose, tilt, tilt_joint)?, None),
+        Err(_) => (numerical_candidates(robot, pose, tilt)?, None),
     };
     // Stable: equal manipulabilities keep the solver's order.
     candidates.sort_by(|a, b| b.manipulability.total_cmp(&a.manipulability));
@@ -68,8 +66,8 @@ pub fn start_candidates(robot: &Robot, pose: &Pose, tilt: f64, tilt_joint: usize
 
 /// The greedy candidate: what `max_manipulability` takes (for a numerical chain, the solution
 /// with the highest manipulability).
-pub fn greedy_start(robot: &Robot, pose: &Pose, tilt: f64, tilt_joint: usize) -> Result<JointVector> {
-    let candidates = start_candidates(robot, pose, tilt, tilt_joint)?;
+pub fn greedy_start(robot: &Robot, pose: &Pose, tilt: f64) -> Result<JointVector> {
+    let candidates = start_candidates(robot, pose, tilt)?;
     // `start_candidates` fails rather than return no candidate.
     candidates.first().map(|c| c.q).ok_or_else(|| Error::InvalidInput {
         what: String::from("inverse kinematics"),
@@ -130,22 +128,10 @@ fn closed_form_candidates(
     Ok((candidates, Some(greedy)))
 }
 
-fn numerical_candidates(robot: &Robot, pose: &Pose, tilt: f64, tilt_joint: usize) -> Result<Vec<StartCandidate>> {
-    let bounds = JointBounds::from_robot(robot).with_fixed(tilt_joint, tilt);
-    let settings = NumericalIkSettings { seeds: NUMERICAL_SEEDS, ..NumericalIkSettings::default() };
-    let found = numerical_ik_solutions(&robot.chain, &bounds, pose, &settings);
-    if found.is_empty() {
-        let closest = numerical_ik(&robot.chain, &bounds, pose, None, &settings);
-        return Err(Error::InvalidInput {
-            what: String::from("numerical inverse kinematics"),
-            reason: format!(
-                "no solution from {NUMERICAL_SEEDS} starts: the closest configuration misses by {:.4} {} and {:.4} deg",
-                closest.position_error,
-                robot.length_unit,
-                closest.orientation_error.to_degrees()
-            ),
-        });
-    }
+/// The distinct numerical solutions with the robot's tilt joint held (for such chains the
+/// start rule's `tilt_joint` is that joint: see [`crate::run_problem::StartRule::BestRun`]).
+fn numerical_candidates(robot: &Robot, pose: &Pose, tilt: f64) -> Result<Vec<StartCandidate>> {
+    let found = numerical_solutions_at_tilt(robot, pose, tilt, None, true)?;
     Ok(found
         .iter()
         .enumerate()

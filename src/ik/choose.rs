@@ -3,7 +3,7 @@
 
 use super::closed_form::{ClosedForm, Metrics};
 use super::limits::{JointBounds, LimitMiss, fit_to_limits};
-use super::numerical::{NumericalIkSettings, numerical_ik, numerical_ik_solutions};
+use super::numerical::{NumericalIkOutcome, NumericalIkSettings, numerical_ik, numerical_ik_solutions};
 use super::solution::{IkSolution, IkSolutions};
 use crate::search::golden_section_min;
 use crate::error::{Error, Result};
@@ -47,19 +47,19 @@ pub fn choose_solution(robot: &Robot, pose: &Pose, tilt: f64, choice: &SolutionC
     }
 }
 
-/// The numerical branch of [`choose_solution`]. When no start converges it fails with
-/// [`Error::InvalidInput`], saying how close the best start came when `explain_miss` (which
-/// costs another round of starts) and only that none converged otherwise. With `climb`, under
-/// [`SolutionChoice::MaxManipulability`] every solution found is first moved to the local
-/// maximum of `w` along its self-motion ([`climb_manipulability`]).
-pub(crate) fn choose_numerical_solution(
+/// The distinct solutions numerical inverse kinematics finds for `pose` with the robot's tilt
+/// joint (its second positioner joint, [`Robot::tilt_joint`]) held at `tilt` (rad), from
+/// [`NUMERICAL_SEEDS`] seeded starts, the one from `nearest` (rad / length unit) first when it
+/// converges. Fails with [`Error::InvalidInput`] when the robot has no tilt joint, and when no
+/// start converges: saying how close the best start came when `explain_miss` (which costs
+/// another round of starts), and only that none converged otherwise.
+pub fn numerical_solutions_at_tilt(
     robot: &Robot,
     pose: &Pose,
     tilt: f64,
-    choice: &SolutionChoice,
+    nearest: Option<&JointVector>,
     explain_miss: bool,
-    climb: bool,
-) -> Result<JointVector> {
+) -> Result<Vec<NumericalIkOutcome>> {
     let tilt_joint = robot.tilt_joint().ok_or_else(|| Error::InvalidInput {
         what: String::from("inverse kinematics"),
         reason: format!("the robot `{}` has no second positioner joint to hold at the tilt", robot.name.escape_debug()),
@@ -67,7 +67,7 @@ pub(crate) fn choose_numerical_solution(
     let bounds = JointBounds::from_robot(robot).with_fixed(tilt_joint, tilt);
     let settings = NumericalIkSettings { seeds: NUMERICAL_SEEDS, ..NumericalIkSettings::default() };
     let mut found = numerical_ik_solutions(&robot.chain, &bounds, pose, &settings);
-    if let SolutionChoice::NearestTo(target) = choice {
+    if let Some(target) = nearest {
         let from_target = numerical_ik(&robot.chain, &bounds, pose, Some(target), &NumericalIkSettings { seeds: 1, ..settings });
         if from_target.converged() {
             found.insert(0, from_target);
@@ -92,6 +92,27 @@ pub(crate) fn choose_numerical_solution(
             ),
         });
     }
+    Ok(found)
+}
+
+/// The numerical branch of [`choose_solution`]. When no start converges it fails with
+/// [`Error::InvalidInput`], saying how close the best start came when `explain_miss` (which
+/// costs another round of starts) and only that none converged otherwise. With `climb`, under
+/// [`SolutionChoice::MaxManipulability`] every solution found is first moved to the local
+/// maximum of `w` along its self-motion ([`climb_manipulability`]).
+pub(crate) fn choose_numerical_solution(
+    robot: &Robot,
+    pose: &Pose,
+    tilt: f64,
+    choice: &SolutionChoice,
+    explain_miss: bool,
+    climb: bool,
+) -> Result<JointVector> {
+    let nearest = match choice {
+        SolutionChoice::NearestTo(target) => Some(target),
+        SolutionChoice::MaxManipulability => None,
+    };
+    let found = numerical_solutions_at_tilt(robot, pose, tilt, nearest, explain_miss)?;
     let judge = Judge { robot, choice };
     let mut best: Option<(f64, JointVector)> = None;
     let mut closest_miss: Option<LimitMiss> = None;

@@ -11,6 +11,8 @@
 //! - [`limits`]: joint bounds, and fitting revolute angles into their limits by 2π shifts.
 //! - [`choose_solution`]: one solution by a rule (highest manipulability, nearest to a
 //!   configuration), within the limits: the IK start rule of problem files.
+//! - [`pose_solutions`]: every solution of one pose at a held tilt, as `rp-planner ik` lists
+//!   them.
 //! - [`start_candidates`]: every distinct solution at a held tilt within the limits, the
 //!   candidates of `[start] choose = "best_run"`.
 //!
@@ -20,6 +22,7 @@
 
 mod candidates;
 mod choose;
+mod pose_solutions;
 pub mod closed_form;
 pub mod limits;
 pub mod numerical;
@@ -28,8 +31,11 @@ use crate::error::reach;
 mod solution;
 
 pub use candidates::{StartCandidate, greedy_start, start_candidates};
-pub use choose::{NUMERICAL_SEEDS, SolutionChoice, choose_closed_form_solution, choose_solution, choose_solution_with};
+pub use choose::{
+    NUMERICAL_SEEDS, SolutionChoice, choose_closed_form_solution, choose_solution, choose_solution_with, numerical_solutions_at_tilt,
+};
 pub(crate) use choose::{choose_numerical_solution, refine_family_sample};
+pub use pose_solutions::{IkMethod, PoseSolution, PoseSolutions, pose_solutions};
 pub use closed_form::{ClosedForm, FAMILY_SAMPLES, Metrics, TILT_JOINT, closed_form_ik};
 pub use limits::{JointBounds, LimitMiss, fit_to_limits};
 pub use numerical::{IkStatus, NumericalIkOutcome, NumericalIkSettings, numerical_ik, numerical_ik_solutions};
