@@ -148,6 +148,7 @@
 //! ([`controller::StepOutcome`]); a step whose QP fails uses the pseudo-inverse step scaled
 //! into the rate and position bounds instead, flagged `fallback_<status>`.
 
+pub mod checks;
 pub mod controller;
 pub mod downhand;
 pub mod error;

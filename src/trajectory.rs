@@ -34,7 +34,7 @@ pub struct StepRecord {
     /// Orientation error against the seam pose of step `k` (rad; approach-axis angle for the
     /// `torch_axis` task).
     pub orientation_error: f64,
-    /// `‖v − J_task qd‖`: the task velocity not achieved (the QP's slack norm).
+    /// The task residual `‖v − J_task qd‖`: the task velocity not achieved.
     pub task_residual: f64,
     /// How the command was obtained; `None` for the final record.
     pub status: Option<StepStatus>,
@@ -89,9 +89,9 @@ impl Trajectory {
         header.extend([
             "manipulability".to_string(),
             "sigma_min".to_string(),
-            format!("pos_err_{unit}"),
-            "ori_err_rad".to_string(),
-            "slack_norm".to_string(),
+            format!("position_error_{unit}"),
+            "orientation_error_rad".to_string(),
+            "task_residual".to_string(),
         ]);
         if downhand {
             header.push("gravity_angle_deg".to_string());

@@ -239,7 +239,7 @@ fn a_report_of_one_step_and_a_frozen_run_opens_without_errors() {
     let Some(chromium) = chromium_or_skip() else { return };
     let robot = paper_robot();
     let mut single = report_support::smooth_run(&robot, "single", 0, 1);
-    single.pos_err = vec![0.0];
+    single.position_error = vec![0.0];
     let mut frozen = report_support::smooth_run(&robot, "frozen", 1, 20);
     frozen.q = vec![frozen.q[0].clone(); 20];
     frozen.manipulability = vec![0.0; 20];

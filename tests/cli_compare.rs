@@ -351,9 +351,9 @@ fn check_table(dir: &Path, problem: &Problem, table: &Table) -> Vec<Recomputed> 
         assert_printed(&cell("min σ_min"), s_min, &what("min σ_min"));
         assert_eq!(cell("step of min σ_min"), s_step.to_string());
 
-        assert_printed(&cell("max position error (in)"), largest(&raw.column("pos_err_in")), &what("position error"));
-        assert_printed(&cell("max orientation error (rad)"), largest(&raw.column("ori_err_rad")), &what("orientation error"));
-        assert_printed(&cell("max slack ‖v − J·qd‖"), largest(&raw.column("slack_norm")), &what("slack"));
+        assert_printed(&cell("max position error (in)"), largest(&raw.column("position_error_in")), &what("position error"));
+        assert_printed(&cell("max orientation error (rad)"), largest(&raw.column("orientation_error_rad")), &what("orientation error"));
+        assert_printed(&cell("max task residual ‖v − J·qd‖"), largest(&raw.column("task_residual")), &what("slack"));
 
         assert_violation_cell(&cell("position-limit violations"), &r.position_excesses(problem), problem, &what("position"));
         assert_violation_cell(&cell("rate-limit violations"), &r.rate_excesses(problem), problem, &what("rate"));
@@ -646,7 +646,7 @@ fn the_page_is_self_contained_and_shows_the_same_figures_and_words() {
     let projection = paragraph(&md, "projection");
     assert!(projection.contains("q5 elbow by up to") && projection.contains("q7 wrist_roll by up to"), "{projection}");
     assert!(html.contains(r#"<td class="bad">"#));
-    for id in ["chart-slack", "chart-smoothing-time", "chart-seam-deviation"] {
+    for id in ["chart-task-residual", "chart-smoothing-time", "chart-seam-deviation"] {
         assert!(html.contains(&format!(r#"id="{id}""#)), "{id}");
     }
 }
@@ -743,7 +743,7 @@ fn the_committed_results_are_what_compare_all_writes_today() {
 fn beyond_bounds(csv: &Csv, problem: &Problem) -> Vec<usize> {
     let bounds = problem.seam.as_ref().expect("seam").bounds();
     (0..csv.rows.len())
-        .filter(|&row| csv.number(row, "pos_err_in") > bounds.position || csv.number(row, "ori_err_rad") > bounds.orientation)
+        .filter(|&row| csv.number(row, "position_error_in") > bounds.position || csv.number(row, "orientation_error_rad") > bounds.orientation)
         .collect()
 }
 

@@ -114,9 +114,9 @@ fn run_writes_one_csv_per_controller_with_units_in_the_header() {
             [
                 "manipulability",
                 "sigma_min",
-                "pos_err_in",
-                "ori_err_rad",
-                "slack_norm",
+                "position_error_in",
+                "orientation_error_rad",
+                "task_residual",
                 "status",
                 "iterations",
                 "solve_us",
@@ -173,7 +173,7 @@ fn written_q_is_the_integral_of_written_qd_and_the_errors_follow_from_it() {
         let configuration = problem.robot.configuration(&q).expect("7 joints");
         let error = (configuration.tool_pose().position - seam.desired_pose(row).position).norm();
         assert!(
-            (error - csv.number(row, "pos_err_in")).abs() < 1e-12,
+            (error - csv.number(row, "position_error_in")).abs() < 1e-12,
             "row {row}"
         );
         assert!((configuration.manipulability() - csv.number(row, "manipulability")).abs() < 1e-9);
@@ -228,7 +228,7 @@ fn qp_never_violates_a_limit_and_projection_does_on_the_tight_robot() {
                 "{name}: projection was expected to pass a position limit"
             );
             let max_error = (0..qp.rows.len())
-                .map(|r| qp.number(r, "pos_err_in"))
+                .map(|r| qp.number(r, "position_error_in"))
                 .fold(0.0, f64::max);
             assert!(
                 max_error <= 1e-3,

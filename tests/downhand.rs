@@ -152,7 +152,7 @@ fn a_positioner_that_cannot_tilt_far_enough_is_reported_per_step() {
     let mut csv = Vec::new();
     qp.write_csv(&problem.robot, &mut csv).expect("writes");
     let csv = String::from_utf8(csv).expect("utf-8");
-    assert!(csv.lines().next().unwrap().contains(",slack_norm,gravity_angle_deg,status,"));
+    assert!(csv.lines().next().unwrap().contains(",task_residual,gravity_angle_deg,status,"));
     assert!(csv.contains("+downhand_exceeded") || csv.contains("+downhand_reaching"));
 }
 

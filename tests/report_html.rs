@@ -64,7 +64,7 @@ fn every_chart_has_one_series_per_controller() {
     let mut runs = three_runs(&robot, 150);
     let html = render_html(&paper_report(&robot, runs.clone())).unwrap();
     let series = |id: &str| chart(&html, id).matches(r#"<path class="series""#).count();
-    for id in ["chart-manipulability", "chart-tilt", "chart-tracking", "chart-slack", "chart-solve-time"] {
+    for id in ["chart-manipulability", "chart-tilt", "chart-tracking", "chart-task-residual", "chart-solve-time"] {
         assert_eq!(series(id), CONTROLLERS.len(), "{id}");
     }
     for j in 1..=robot.dof() {
@@ -109,7 +109,7 @@ fn embedded_numbers_equal_the_input() {
         assert_eq!(numbers(&json["t_s"]), run.t_s);
         assert_eq!(numbers(&json["q"]), run.q.concat());
         assert_eq!(numbers(&json["manipulability"]), run.manipulability);
-        assert_eq!(numbers(&json["pos_err"]), run.pos_err);
+        assert_eq!(numbers(&json["position_error"]), run.position_error);
     }
     let joints = data["robot"]["joints"].as_array().unwrap();
     for (joint, json) in robot.joints.iter().zip(joints) {
@@ -299,7 +299,7 @@ fn inconsistent_input_is_rejected_naming_run_field_and_step() {
         (Box::new(|input| input.runs[0].qd[7].pop().map(|_| ()).unwrap()), "report run `pinv` qd[7]: has 6 values"),
         (Box::new(|input| input.runs[2].t_s[9] = input.runs[2].t_s[8]), "report run `qp` t_s[9]: does not increase"),
         (Box::new(|input| input.runs[0].manipulability.truncate(3)), "report run `pinv` manipulability: has 3 values for 40 steps"),
-        (Box::new(|input| input.runs[0].pos_err[2] = -1.0), "report run `pinv` pos_err[2]: is negative"),
+        (Box::new(|input| input.runs[0].position_error[2] = -1.0), "report run `pinv` position_error[2]: is negative"),
         (Box::new(|input| input.runs[2].controller = "pinv".into()), "report run `pinv`: appears twice"),
         (Box::new(|input| input.seam.push([0.0, f64::INFINITY, 0.0])), "report seam point 2: is not finite"),
         (Box::new(|input| input.runs.clear()), "report: has no runs"),
@@ -345,7 +345,7 @@ fn summary_figures_match_direct_computation() {
     assert_eq!(summary.solve_us_median, 51.0);
     assert_eq!(summary.solve_us_p99, 100.0);
     assert_eq!(summary.solve_us_max, 101.0);
-    assert_eq!(summary.max_pos_err, run.pos_err.iter().copied().fold(0.0, f64::max));
+    assert_eq!(summary.max_position_error, run.position_error.iter().copied().fold(0.0, f64::max));
     assert_eq!(nearest_rank_percentile(&[], 50.0), 0.0);
     assert_eq!(nearest_rank_percentile(&[3.0], 1.0), 3.0);
 }
@@ -379,13 +379,13 @@ fn degenerate_runs_render_without_non_numbers() {
     let robot = paper_robot();
     // One step; constant values; zero errors and solve times (a log axis cannot show 0).
     let mut single = smooth_run(&robot, "single", 0, 1);
-    single.pos_err = vec![0.0];
+    single.position_error = vec![0.0];
     single.solve_us = vec![0.0];
     let mut constant = smooth_run(&robot, "constant", 1, 30);
     constant.q = vec![constant.q[0].clone(); 30];
     constant.qd = vec![vec![0.0; robot.dof()]; 30];
     constant.manipulability = vec![0.0; 30];
-    constant.pos_err = vec![0.0; 30];
+    constant.position_error = vec![0.0; 30];
     constant.solve_us = vec![7.0; 30];
     for runs in [vec![single.clone()], vec![constant.clone()], vec![single, constant]] {
         let html = render_html(&paper_report(&robot, runs)).unwrap();
@@ -395,7 +395,7 @@ fn degenerate_runs_render_without_non_numbers() {
         }
         // serde_json writes a non-finite number as null, which `numbers` refuses.
         for run in embedded_data(&html)["runs"].as_array().unwrap() {
-            for field in ["t_s", "q", "manipulability", "pos_err", "frames", "tool_table"] {
+            for field in ["t_s", "q", "manipulability", "position_error", "frames", "tool_table"] {
                 assert!(numbers(&run[field]).iter().all(|v| v.is_finite()), "{field}");
             }
         }
@@ -423,7 +423,7 @@ fn a_run_series_is_the_planned_trajectory_and_its_smoothed_run() {
         assert_eq!(series.q[k], record.q.as_slice()[..7]);
         assert_eq!(series.qd[k], record.rate.as_slice()[..7]);
         assert_eq!(
-            [series.manipulability[k], series.sigma_min[k], series.pos_err[k], series.ori_err[k], series.slack[k], series.solve_us[k]],
+            [series.manipulability[k], series.sigma_min[k], series.position_error[k], series.orientation_error[k], series.task_residual[k], series.solve_us[k]],
             [record.manipulability, record.sigma_min, record.position_error, record.orientation_error, record.task_residual, record.solve_us]
         );
         assert_eq!(series.flags[k].is_none(), record.status.is_none(), "step {k}");

@@ -131,7 +131,7 @@ fn the_tracking_bound_fails_a_run_at_the_first_step_beyond_it_with_the_worst_err
     let trajectory = plan(&unbounded, ControllerKind::Projection).expect("runs");
     let mut csv = Vec::new();
     trajectory.write_csv(&unbounded.robot, &mut csv).expect("CSV");
-    let errors = Table::parse(&csv).numbers("pos_err_in");
+    let errors = Table::parse(&csv).numbers("position_error_in");
     let bound = 1e-4;
     let first = errors.iter().position(|&e| e > bound).expect("exceeds 1e-4 somewhere");
     let (worst_step, worst) = errors.iter().enumerate().fold((0, 0.0), |m, (k, &e)| if e > m.1 { (k, e) } else { m });

@@ -108,7 +108,7 @@ fn family_candidates_reach_the_pose_and_include_the_refined_greedy_start() {
     let problem = example1_family("best_run");
     let robot = &problem.robot;
     let pose = first_pose(&problem);
-    let (tilt, tilt_joint) = best_run_rule(&problem);
+    let (tilt, _) = best_run_rule(&problem);
     let candidates = start_candidates(robot, &pose, tilt).expect("candidates");
     for candidate in &candidates {
         assert_reaches(robot, &candidate.q, &pose, 1e-9);

@@ -30,8 +30,8 @@ pub fn run_text(robot: &Robot, controller: &str, summary: &RunSummary, files: &[
     );
     let _ = writeln!(
         out,
-        "  tracking        max position error {:.3e} {unit}, max orientation error {:.3e} rad, max slack {:.3e}",
-        s.max_pos_err, s.max_ori_err, s.max_slack
+        "  tracking        max position error {:.3e} {unit}, max orientation error {:.3e} rad, max task residual {:.3e}",
+        s.max_position_error, s.max_orientation_error, s.max_task_residual
     );
     let _ = writeln!(out, "  position limits {}", violations_text(robot, &s.position_violations, ""));
     let _ = writeln!(out, "  rate limits     {}", violations_text(robot, &s.rate_violations, "/s"));

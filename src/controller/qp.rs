@@ -101,6 +101,7 @@ impl QpController {
         limits: JointLimitSet,
     ) -> Result<Self> {
         let qp = settings.qp;
+        qp.check().map_err(|fault| Error::SolverSetup { reason: format!("controller.qp.{}: {}", fault.field, fault.reason) })?;
         let (n, m) = (limits.dof(), mode.dimension());
         let with_downhand = settings.downhand.is_some();
         let backend = match qp.solver {

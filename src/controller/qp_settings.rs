@@ -3,6 +3,7 @@
 //! backend ([`super::clarabel_solver`]), neither of which the other's data depends on.
 
 use super::active_set::ActiveSetFailure;
+use crate::checks::{SettingFault, fraction, nonnegative, positive, setting};
 use crate::limits::VelocityDamper;
 
 /// Which solver the QP controller uses.
@@ -90,7 +91,38 @@ impl Default for QpSettings {
     }
 }
 
+/// Largest weight or gain accepted.
+const MAX_WEIGHT: f64 = 1e12;
+/// Largest damper distance and step cap accepted (deg): ten turns.
+const MAX_DISTANCE_DEG: f64 = 3600.0;
+
 impl QpSettings {
+    /// Checks every field, naming the first bad one (`damping`, ...): the one check of these
+    /// settings, which the problem file's `[controller.qp]` and [`super::QpController::new`]
+    /// both apply.
+    pub fn check(&self) -> Result<(), SettingFault> {
+        setting("tracking_weight", self.tracking_weight, |v| positive(v, MAX_WEIGHT))?;
+        setting("damping", self.damping, |v| positive(v, MAX_WEIGHT))?;
+        setting("manipulability_gain", self.manipulability_gain, |v| nonnegative(v, MAX_WEIGHT))?;
+        setting("rate_change_weight", self.rate_change_weight, |v| nonnegative(v, MAX_WEIGHT))?;
+        setting("max_step_deg", self.max_step_deg, |v| positive(v, MAX_DISTANCE_DEG))?;
+        let safety = setting("safety_distance_deg", self.safety_distance_deg, |v| nonnegative(v, MAX_DISTANCE_DEG))?;
+        let influence =
+            setting("influence_distance_deg", self.influence_distance_deg, |v| positive(v, MAX_DISTANCE_DEG))?;
+        if influence <= safety {
+            return Err(SettingFault::new(
+                "influence_distance_deg",
+                influence,
+                format!("{influence} must be above safety_distance_deg {safety}"),
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err(SettingFault::new("max_iterations", 0.0, "must be at least 1"));
+        }
+        setting("tolerance", self.tolerance, fraction)?;
+        Ok(())
+    }
+
     /// The velocity damper these settings describe.
     pub fn damper(&self) -> VelocityDamper {
         VelocityDamper {

@@ -135,21 +135,16 @@ pub enum SmoothingFailure {
         /// The value (rad/s, rad/s², rad/s³).
         value: f64,
     },
-    /// A setting or the raw sample period is zero, negative or not finite.
-    #[error("{field} = {value} must be positive and finite")]
+    /// A setting or the raw sample period cannot be used (see
+    /// [`crate::smoothing::SmootherSettings::check`]).
+    #[error("{field} = {value}: {reason}")]
     InvalidSetting {
         /// The setting (`output_period`, `raw_period`, `max_duration`).
         field: &'static str,
         /// The value given.
         value: f64,
-    },
-    /// `max_duration / output_period` exceeds [`crate::smoothing::MAX_SMOOTHED_SAMPLES`].
-    #[error("max_duration / output_period = {samples:e} output samples; at most {max:e} are supported")]
-    TooManySamples {
-        /// `max_duration / output_period`.
-        samples: f64,
-        /// [`crate::smoothing::MAX_SMOOTHED_SAMPLES`].
-        max: f64,
+        /// Why it cannot be used.
+        reason: String,
     },
     /// Ruckig reported an error.
     #[error("{0}")]

@@ -62,12 +62,6 @@ pub fn pose_error(reached: &Frame, target: &Pose) -> (f64, f64) {
     (position, orientation)
 }
 
-/// The length that sets a chain's scale (length unit), see
-/// [`crate::kinematics::Chain::length_scale`].
-pub(crate) fn length_scale(chain: &crate::kinematics::Chain) -> f64 {
-    chain.length_scale()
-}
-
 /// `angle` (rad) wrapped into `(−π, π]`.
 pub fn wrap_angle(angle: f64) -> f64 {
     let wrapped = angle - TAU * (angle / TAU).round();

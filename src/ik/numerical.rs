@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix6, Vector6};
 
 use super::limits::JointBounds;
-use super::{length_scale, wrap_angle};
+use super::wrap_angle;
 use crate::kinematics::{Chain, Frames, JointKind, JointVector, Pose, forward_kinematics, jacobian, rotation_vector};
 
 /// Settings of [`numerical_ik`], each with a default.
@@ -158,7 +158,7 @@ struct Solver<'a> {
 
 impl<'a> Solver<'a> {
     fn new(chain: &'a Chain, bounds: &'a JointBounds, pose: &'a Pose, settings: &'a NumericalIkSettings) -> Self {
-        Self { chain, bounds, pose, settings, position_weight: 1.0 / length_scale(chain) }
+        Self { chain, bounds, pose, settings, position_weight: 1.0 / chain.length_scale() }
     }
 
     /// The weighted error 6-vector at `q`, and the frames it came from.
@@ -263,7 +263,7 @@ impl<'a> Starts<'a> {
         if let Some(given) = self.given.take() {
             return given;
         }
-        let scale = length_scale(self.chain);
+        let scale = self.chain.length_scale();
         let mut q = JointVector::zeros();
         for (i, joint) in self.chain.joints().iter().enumerate() {
             let (lo, hi) = (self.bounds.lower[i], self.bounds.upper[i]);

@@ -5,15 +5,12 @@ use std::path::Path;
 
 use serde::de::DeserializeOwned;
 
+use crate::checks::{self, SettingFault};
 use crate::error::Error;
 
 /// Largest input file read (problem, robot, map or batch file), bytes: 64 MiB, far above any
 /// real problem (a seam of a million points), far below what would exhaust memory.
 pub const MAX_INPUT_BYTES: u64 = 64 << 20;
-
-/// Smallest positive value accepted anywhere: far below any meaningful setting, far above the
-/// underflow (denormals from 2.2e-308 down) where arithmetic on a value loses its precision.
-const MIN_POSITIVE: f64 = 1e-100;
 
 /// The text of the input file at `path`: at most [`MAX_INPUT_BYTES`] of UTF-8. A larger file
 /// (or an endless one such as `/dev/zero`) is refused after reading one byte past the limit.
@@ -75,37 +72,19 @@ impl Checker<'_> {
 
     /// `value`, if it is finite and `|value| <= magnitude`.
     pub fn finite(&self, field: &str, value: f64, magnitude: f64) -> Result<f64, Error> {
-        if !value.is_finite() {
-            return Err(self.error(field, format!("must be a finite number, got {value}")));
-        }
-        if value.abs() > magnitude {
-            return Err(self.error(
-                field,
-                format!("{} is out of range (|value| <= {})", show(value), show(magnitude)),
-            ));
-        }
-        Ok(value)
+        checks::finite(value, magnitude).map_err(|reason| self.error(field, reason))
     }
 
     /// `value`, if it is finite, positive, at least 1e-100 (no denormal, nothing that underflows
     /// in arithmetic) and at most `magnitude`.
     pub fn positive(&self, field: &str, value: f64, magnitude: f64) -> Result<f64, Error> {
-        let value = self.finite(field, value, magnitude)?;
-        if value <= 0.0 {
-            return Err(self.error(field, format!("must be positive, got {value}")));
-        }
-        if value < MIN_POSITIVE {
-            return Err(self.error(
-                field,
-                format!("{} is too small to compute with (at least {MIN_POSITIVE:e})", show(value)),
-            ));
-        }
-        Ok(value)
+        checks::positive(value, magnitude).map_err(|reason| self.error(field, reason))
+    }
+
+    /// The error for a setting of `section` that its own check refused.
+    pub fn setting(&self, section: &str, fault: SettingFault) -> Error {
+        self.error(&format!("{section}.{}", fault.field), fault.reason)
     }
 }
 
-/// A number as a person would write it in a message: plain for everyday magnitudes,
-/// scientific for huge or tiny ones.
-pub(crate) fn show(value: f64) -> String {
-    if value != 0.0 && !(1e-4..1e6).contains(&value.abs()) { format!("{value:e}") } else { format!("{value}") }
-}
+pub(crate) use crate::checks::show;

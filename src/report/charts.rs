@@ -33,8 +33,8 @@ pub(super) struct Charts {
     pub tilt: Option<String>,
     /// Tool position error.
     pub tracking: String,
-    /// Task velocity not achieved (slack).
-    pub slack: String,
+    /// The task residual `‖v − J·qd‖`: task velocity not achieved.
+    pub task_residual: String,
     /// The flagged control steps, when any step of any run was flagged.
     pub flags: Option<String>,
     /// Smoothed time against raw time, when a run was smoothed.
@@ -82,20 +82,20 @@ impl Charts {
             "Tool position error",
             "time (s)",
             &format!("|p − p_d| ({unit})"),
-            run_series(runs, |run| run.pos_err.clone()),
+            run_series(runs, |run| run.position_error.clone()),
         );
-        let slack = error_chart(
-            "chart-slack",
-            "Task velocity not achieved (slack)",
+        let task_residual = error_chart(
+            "chart-task-residual",
+            "Task residual ‖v − J·qd‖ (task velocity not achieved)",
             "time (s)",
             "‖v − J·qd‖",
-            // The final record has no command, so no slack of its own.
+            // The final record has no command, so no residual of its own.
             runs.iter()
                 .enumerate()
                 .map(|(i, run)| {
                     let commanded = run.flags.iter().rposition(Option::is_some).map_or(run.len(), |last| last + 1);
                     let (name, color) = (run.controller.as_str(), controller_color(i));
-                    Series { name, color, x: &run.t_s[..commanded], y: run.slack[..commanded].to_vec(), dashed: false }
+                    Series { name, color, x: &run.t_s[..commanded], y: run.task_residual[..commanded].to_vec(), dashed: false }
                 })
                 .collect(),
         );
@@ -132,7 +132,7 @@ impl Charts {
             manipulability,
             tilt,
             tracking,
-            slack,
+            task_residual,
             flags: flag_strip(runs),
             smoothing_time: smoothing_time_chart(runs),
             seam_deviation: seam_deviation_chart(input),

@@ -141,12 +141,12 @@ fn narrative_section(input: &ReportInput<'_>, narrative: &Narrative) -> String {
     html
 }
 
-/// The slack chart and the flagged steps: a strip chart of their times and, per run, their
+/// The task-residual chart and the flagged steps: a strip chart of their times and, per run, their
 /// ranges.
 fn flags_section(input: &ReportInput<'_>, summaries: &[RunSummary], charts: &Charts) -> String {
     let mut html = format!(
-        "<section id=\"slack-and-flags\">\n<h2>Slack and flagged steps</h2>\n<div class=\"pair\"><div class=\"card\">{}</div>\n<div class=\"flag-list\">\n",
-        charts.slack
+        "<section id=\"residual-and-flags\">\n<h2>Task residual and flagged steps</h2>\n<div class=\"pair\"><div class=\"card\">{}</div>\n<div class=\"flag-list\">\n",
+        charts.task_residual
     );
     let mut any = false;
     for (i, (run, summary)) in input.runs.iter().zip(summaries).enumerate() {

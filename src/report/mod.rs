@@ -103,12 +103,12 @@ pub struct RunSeries {
     /// length units per rad and plain numbers, as the Jacobian's rows do).
     pub sigma_min: Vec<f64>,
     /// Tool-point position error at each step (length unit, ≥ 0).
-    pub pos_err: Vec<f64>,
+    pub position_error: Vec<f64>,
     /// Tool orientation error at each step (rad, ≥ 0).
-    pub ori_err: Vec<f64>,
-    /// Task velocity not achieved at each step, `‖v − J qd‖` (the QP's slack norm; length
+    pub orientation_error: Vec<f64>,
+    /// Task velocity not achieved at each step, `‖v − J qd‖` (the task residual; length
     /// unit/s and rad/s mixed, as the task rows are; ≥ 0).
-    pub slack: Vec<f64>,
+    pub task_residual: Vec<f64>,
     /// Wall time of each step's controller work (µs, ≥ 0).
     pub solve_us: Vec<f64>,
     /// What each step had to give up; `None` for a record without a command of its own (the
@@ -256,9 +256,9 @@ impl RunSeries {
         for (field, values) in [
             ("manipulability", &self.manipulability),
             ("sigma_min", &self.sigma_min),
-            ("pos_err", &self.pos_err),
-            ("ori_err", &self.ori_err),
-            ("slack", &self.slack),
+            ("position_error", &self.position_error),
+            ("orientation_error", &self.orientation_error),
+            ("task_residual", &self.task_residual),
             ("solve_us", &self.solve_us),
         ] {
             check_nonnegative(&what, field, values, self.len())?;

@@ -252,10 +252,10 @@ fn run_paragraph(robot: &Robot, run: &RunSeries, s: &RunSummary) -> String {
         out.push(format!("Along the path, {}.", join_and(&angles)));
     }
     out.push(format!(
-        "It follows the seam within {} {unit} and {} rad; the largest task velocity not achieved (slack) is {}.",
-        figure(s.max_pos_err),
-        figure(s.max_ori_err),
-        figure(s.max_slack)
+        "It follows the seam within {} {unit} and {} rad; the largest task velocity not achieved (the task residual) is {}.",
+        figure(s.max_position_error),
+        figure(s.max_orientation_error),
+        figure(s.max_task_residual)
     ));
     out.extend(super::downhand::run_sentence(run, s));
     let position = violation_sentence(robot, run, &s.position_violations, "position", false);
@@ -402,7 +402,7 @@ fn comparison_paragraph(robot: &Robot, runs: &[RunSeries], summaries: &[RunSumma
     });
     out.push(format!(
         "Largest position error, smallest first: {} ({unit}).",
-        ranked(runs, summaries, |s| s.max_pos_err, |s| figure(s.max_pos_err))
+        ranked(runs, summaries, |s| s.max_position_error, |s| figure(s.max_position_error))
     ));
     let flagged: Vec<String> = runs
         .iter()

@@ -105,7 +105,7 @@ struct RunData<'a> {
     t_s: &'a [f64],
     q: &'a [Vec<f64>],
     manipulability: &'a [f64],
-    pos_err: &'a [f64],
+    position_error: &'a [f64],
     /// Per step, per frame `0..=n`: `[origin xyz, x axis xyz, z axis xyz]` in the world frame,
     /// rounded (see [`frame_length_quantum`], [`FRAME_ROTATION_QUANTUM`]).
     frames: Vec<Vec<[f64; 9]>>,
@@ -176,7 +176,7 @@ impl<'a> RunData<'a> {
             t_s: &run.t_s,
             q: &run.q,
             manipulability: &run.manipulability,
-            pos_err: &run.pos_err,
+            position_error: &run.position_error,
             frames,
             tool_table,
         })

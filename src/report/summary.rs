@@ -158,11 +158,11 @@ pub struct RunSummary {
     /// See [`Self::min_sigma_min`].
     pub min_sigma_min_step: usize,
     /// Largest tool-point position error (length unit).
-    pub max_pos_err: f64,
+    pub max_position_error: f64,
     /// Largest tool orientation error (rad).
-    pub max_ori_err: f64,
+    pub max_orientation_error: f64,
     /// Largest task velocity not achieved, `‖v − J qd‖`.
-    pub max_slack: f64,
+    pub max_task_residual: f64,
     /// Joint position limit violations (rad / length unit), beyond [`LIMIT_TOLERANCE`].
     pub position_violations: Violations,
     /// Joint rate limit violations (rad/s / length unit per s), beyond [`LIMIT_TOLERANCE`].
@@ -269,9 +269,9 @@ impl RunSummary {
             end_manipulability: run.manipulability[run.len() - 1],
             min_sigma_min,
             min_sigma_min_step,
-            max_pos_err: largest(&run.pos_err),
-            max_ori_err: largest(&run.ori_err),
-            max_slack: largest(&run.slack),
+            max_position_error: largest(&run.position_error),
+            max_orientation_error: largest(&run.orientation_error),
+            max_task_residual: largest(&run.task_residual),
             position_violations,
             rate_violations,
             peak_rate_usage,

@@ -75,9 +75,9 @@ impl FigureTable {
         figure_row(&mut rows, "step of min σ_min".into(), &|s, _| good(s.min_sigma_min_step.to_string()));
 
         rows.push(Row::Section("Tracking"));
-        figure_row(&mut rows, format!("max position error ({unit})"), &|s, _| good(figure(s.max_pos_err)));
-        figure_row(&mut rows, "max orientation error (rad)".into(), &|s, _| good(figure(s.max_ori_err)));
-        figure_row(&mut rows, "max slack ‖v − J·qd‖".into(), &|s, _| good(figure(s.max_slack)));
+        figure_row(&mut rows, format!("max position error ({unit})"), &|s, _| good(figure(s.max_position_error)));
+        figure_row(&mut rows, "max orientation error (rad)".into(), &|s, _| good(figure(s.max_orientation_error)));
+        figure_row(&mut rows, "max task residual ‖v − J·qd‖".into(), &|s, _| good(figure(s.max_task_residual)));
 
         rows.push(Row::Section("Joint limits"));
         figure_row(&mut rows, "position-limit violations".into(), &|s, _| violations(robot, &s.position_violations, false));

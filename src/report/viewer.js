@@ -330,7 +330,7 @@
     readout.innerHTML =
       '<div><b style="color:' + run.color + '">' + escapeHtml(run.controller) + '</b> · step ' + s + ' / ' + (run.t_s.length - 1) + '</div>' +
       '<div>w = ' + fmt(run.manipulability[s], 3) + ' ' + unit + '³</div>' +
-      '<div>error = ' + fmt(run.pos_err[s], 2) + ' ' + unit + '</div>' +
+      '<div>error = ' + fmt(run.position_error[s], 2) + ' ' + unit + '</div>' +
       '<div class="joints">' + rows + '</div>';
     document.querySelectorAll('svg.line-chart').forEach((svg) => {
       const cursor = svg.querySelector('line.cursor');

@@ -98,6 +98,7 @@ pub use tracking::{LIMIT_HAIR, admissible_target};
 
 use ruckig::{InputParameter, OutputParameter, Ruckig};
 
+use crate::checks::{SettingFault, positive, setting, show};
 use crate::error::{Error, Result};
 use crate::kinematics::{JointVector, MAX_JOINTS};
 use crate::robot::JointLimits;
@@ -134,6 +135,32 @@ impl Default for SmootherSettings {
 /// Most output samples a smoothed trajectory may have, `max_duration / output_period` (each
 /// takes about 260 bytes, and all are held in memory): the defaults give 900 000.
 pub const MAX_SMOOTHED_SAMPLES: f64 = 2e6;
+
+/// Longest output period accepted (s).
+pub const MAX_OUTPUT_PERIOD: f64 = 1.0;
+/// Longest trajectory accepted (s): a day.
+pub const MAX_DURATION: f64 = 86_400.0;
+
+impl SmootherSettings {
+    /// Checks every field, naming the first bad one (`output_period`, ...): the one check of
+    /// these settings, which the problem file's `[smoothing]` and [`Smoother::new`] both apply.
+    pub fn check(&self) -> std::result::Result<(), SettingFault> {
+        let period = setting("output_period", self.output_period, |v| positive(v, MAX_OUTPUT_PERIOD))?;
+        let duration = setting("max_duration", self.max_duration, |v| positive(v, MAX_DURATION))?;
+        let samples = duration / period;
+        if samples > MAX_SMOOTHED_SAMPLES {
+            return Err(SettingFault::new(
+                "output_period",
+                period,
+                format!(
+                    "{} s gives up to {samples:.3e} samples in max_duration = {duration} s; at most {MAX_SMOOTHED_SAMPLES:e} are supported (raise output_period or lower max_duration)",
+                    show(period)
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
 
 /// One smoothed sample: time, joint positions and their first two derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -208,7 +235,8 @@ fn check_positive(field: &'static str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(setup_error(SmoothingFailure::InvalidSetting { field, value }))
+        let reason = String::from("must be positive and finite");
+        Err(setup_error(SmoothingFailure::InvalidSetting { field, value, reason }))
     }
 }
 
@@ -221,12 +249,9 @@ impl Smoother {
         if limits.is_empty() || limits.len() > MAX_JOINTS {
             return Err(setup_error(SmoothingFailure::JointCount { joints: limits.len(), max: MAX_JOINTS }));
         }
-        check_positive("output_period", settings.output_period)?;
-        check_positive("max_duration", settings.max_duration)?;
-        let samples = settings.max_duration / settings.output_period;
-        if samples > MAX_SMOOTHED_SAMPLES {
-            return Err(setup_error(SmoothingFailure::TooManySamples { samples, max: MAX_SMOOTHED_SAMPLES }));
-        }
+        settings.check().map_err(|fault| {
+            setup_error(SmoothingFailure::InvalidSetting { field: fault.field, value: fault.value, reason: fault.reason })
+        })?;
         // Unused padding entries get 1 so that no division by a padded limit can blow up.
         let mut padded = DerivativeLimits {
             velocity: JointVector::repeat(1.0),

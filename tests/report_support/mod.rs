@@ -50,9 +50,9 @@ pub fn smooth_run(robot: &Robot, controller: &str, variant: usize, steps: usize)
     let configurations: Vec<_> = q.iter().map(|q| robot.configuration(q).expect("dof matches")).collect();
     let manipulability = configurations.iter().map(|c| c.manipulability()).collect();
     let sigma_min = configurations.iter().map(|c| c.singular_values().smallest()).collect();
-    let pos_err = t_s.iter().map(|&t| 1e-5 * (1.5 + (0.7 * t + variant as f64).sin())).collect();
-    let ori_err = t_s.iter().map(|&t| 1e-7 * (1.5 + (0.3 * t + variant as f64).cos())).collect();
-    let slack = t_s.iter().map(|&t| 1e-9 * (2.0 + (1.1 * t).sin())).collect();
+    let position_error = t_s.iter().map(|&t| 1e-5 * (1.5 + (0.7 * t + variant as f64).sin())).collect();
+    let orientation_error = t_s.iter().map(|&t| 1e-7 * (1.5 + (0.3 * t + variant as f64).cos())).collect();
+    let task_residual = t_s.iter().map(|&t| 1e-9 * (2.0 + (1.1 * t).sin())).collect();
     let solve_us = (0..steps).map(|k| 4.0 * (1.0 + variant as f64) * (1.0 + 0.5 * ((k * 7919) % 101) as f64 / 101.0)).collect();
     RunSeries {
         controller: controller.to_string(),
@@ -61,9 +61,9 @@ pub fn smooth_run(robot: &Robot, controller: &str, variant: usize, steps: usize)
         qd,
         manipulability,
         sigma_min,
-        pos_err,
-        ori_err,
-        slack,
+        position_error,
+        orientation_error,
+        task_residual,
         solve_us,
         flags: vec![Some(StepFlags::default()); steps],
         smoothed: None,
@@ -129,9 +129,9 @@ pub fn tracking_run(robot: &Robot, controller: &str, maximise: bool, rate_limit:
         qd: Vec::new(),
         manipulability: Vec::new(),
         sigma_min: Vec::new(),
-        pos_err: Vec::new(),
-        ori_err: Vec::new(),
-        slack: Vec::new(),
+        position_error: Vec::new(),
+        orientation_error: Vec::new(),
+        task_residual: Vec::new(),
         solve_us: Vec::new(),
         flags: Vec::new(),
         smoothed: None,
@@ -168,9 +168,9 @@ pub fn tracking_run(robot: &Robot, controller: &str, maximise: bool, rate_limit:
         run.qd.push(qd.iter().copied().collect());
         run.manipulability.push(w);
         run.sigma_min.push(configuration.singular_values().smallest());
-        run.pos_err.push((desired(k) - tool.position).norm());
-        run.ori_err.push(orientation_error.norm());
-        run.slack.push((&v - &j * &qd).norm());
+        run.position_error.push((desired(k) - tool.position).norm());
+        run.orientation_error.push(orientation_error.norm());
+        run.task_residual.push((&v - &j * &qd).norm());
         run.flags.push(Some(StepFlags::default()));
         for (value, rate) in q.iter_mut().zip(qd.iter()) {
             *value += DT * rate;
