@@ -4,7 +4,7 @@
 //! the section to the field's name.
 
 /// The smallest positive value accepted: no denormal, nothing that underflows in arithmetic.
-pub const MIN_POSITIVE: f64 = 1e-100;
+pub(crate) const MIN_POSITIVE: f64 = 1e-100;
 
 /// A setting that cannot be used: which field, the value, and why, on one line.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,12 +26,12 @@ impl SettingFault {
 
 /// A number as a person would write it in a message: plain for everyday magnitudes,
 /// scientific for huge or tiny ones.
-pub fn show(value: f64) -> String {
+pub(crate) fn show(value: f64) -> String {
     if value != 0.0 && !(1e-4..1e6).contains(&value.abs()) { format!("{value:e}") } else { format!("{value}") }
 }
 
 /// `value`, if it is finite and `|value| <= magnitude`.
-pub fn finite(value: f64, magnitude: f64) -> Result<f64, String> {
+pub(crate) fn finite(value: f64, magnitude: f64) -> Result<f64, String> {
     if !value.is_finite() {
         return Err(format!("must be a finite number, got {value}"));
     }
@@ -42,7 +42,7 @@ pub fn finite(value: f64, magnitude: f64) -> Result<f64, String> {
 }
 
 /// `value`, if it is finite, positive, at least [`MIN_POSITIVE`] and at most `magnitude`.
-pub fn positive(value: f64, magnitude: f64) -> Result<f64, String> {
+pub(crate) fn positive(value: f64, magnitude: f64) -> Result<f64, String> {
     let value = finite(value, magnitude)?;
     if value <= 0.0 {
         return Err(format!("must be positive, got {value}"));
@@ -54,7 +54,7 @@ pub fn positive(value: f64, magnitude: f64) -> Result<f64, String> {
 }
 
 /// `value`, if it is finite, `>= 0` and at most `magnitude`.
-pub fn nonnegative(value: f64, magnitude: f64) -> Result<f64, String> {
+pub(crate) fn nonnegative(value: f64, magnitude: f64) -> Result<f64, String> {
     let value = finite(value, magnitude)?;
     if value < 0.0 {
         return Err(format!("must be >= 0, got {value}"));
@@ -63,7 +63,7 @@ pub fn nonnegative(value: f64, magnitude: f64) -> Result<f64, String> {
 }
 
 /// `value`, if it is finite and strictly between 0 and 1.
-pub fn fraction(value: f64) -> Result<f64, String> {
+pub(crate) fn fraction(value: f64) -> Result<f64, String> {
     let value = positive(value, 1.0)?;
     if value >= 1.0 {
         return Err(String::from("must be below 1"));
@@ -72,6 +72,6 @@ pub fn fraction(value: f64) -> Result<f64, String> {
 }
 
 /// `rule(value)` as a [`SettingFault`] of `field`.
-pub fn setting(field: &'static str, value: f64, rule: impl FnOnce(f64) -> Result<f64, String>) -> Result<f64, SettingFault> {
+pub(crate) fn setting(field: &'static str, value: f64, rule: impl FnOnce(f64) -> Result<f64, String>) -> Result<f64, SettingFault> {
     rule(value).map_err(|reason| SettingFault::new(field, value, reason))
 }

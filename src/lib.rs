@@ -148,7 +148,7 @@
 //! ([`controller::StepOutcome`]); a step whose QP fails uses the pseudo-inverse step scaled
 //! into the rate and position bounds instead, flagged `fallback_<status>`.
 
-pub mod checks;
+mod checks;
 pub mod controller;
 pub mod downhand;
 pub mod error;
@@ -166,7 +166,7 @@ pub mod report;
 pub mod robot;
 pub mod run_problem;
 pub mod seam;
-pub mod search;
+mod search;
 pub mod task;
 pub mod smoothing;
 pub mod start_rule;
@@ -175,6 +175,7 @@ pub mod trajectory;
 pub mod units;
 pub mod urdf;
 
+pub use checks::SettingFault;
 pub use error::{Error, Result};
 pub use kinematics::{Chain, Configuration, DhRow, Jacobian, JointKind, JointVector, MAX_JOINTS, Pose};
 pub use problem::{Origin, Problem};

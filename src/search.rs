@@ -9,7 +9,7 @@ const RATIO: f64 = 0.618_033_988_749_894_9;
 /// result to the number minimised (∞ for a failed evaluation). Returns the best result of every
 /// evaluation (the first on ties). The bracket shrinks to `0.618^iterations` of its width; on a
 /// unimodal `value` the best result is within that of the minimum.
-pub fn golden_section_min<T: Clone>(
+pub(crate) fn golden_section_min<T: Clone>(
     (mut low, mut high): (f64, f64),
     iterations: usize,
     mut f: impl FnMut(f64) -> T,

@@ -37,6 +37,23 @@ pub fn min_w(trajectory: &Trajectory) -> f64 {
     trajectory.records.iter().map(|r| r.manipulability).fold(f64::INFINITY, f64::min)
 }
 
+/// The paper's Table 1 rewritten in Craig's convention: row i holds `a_{i-1}, alpha_{i-1}`.
+pub const MODIFIED_DH: &str = r#"
+[robot]
+name = "paper, modified DH"
+length_unit = "in"
+convention = "modified"
+joints = [
+  { name = "table_rotary", positioner = true, a = 0.0, alpha = 0.0, d = -3.03, limits = { min = -360, max = 360, velocity = 40, acceleration = 80, jerk = 400 } },
+  { name = "tilt", positioner = true, a = 0.0, alpha = 90.0, d = 0.0, limits = { min = -135, max = 135, velocity = 30, acceleration = 60, jerk = 300 } },
+  { name = "waist", a = -11.80, alpha = -90.0, d = 5.04, limits = { min = -270, max = 270, velocity = 45, acceleration = 90, jerk = 450 } },
+  { name = "shoulder", a = 0.0, alpha = -90.0, d = 0.0, theta_offset = 90.0, limits = { min = -270, max = 270, velocity = 45, acceleration = 90, jerk = 450 } },
+  { name = "elbow", a = 9.0, alpha = 0.0, d = 0.0, theta_offset = -90.0, limits = { min = -270, max = 270, velocity = 45, acceleration = 90, jerk = 450 } },
+  { name = "wrist_pitch", a = 9.0, alpha = 0.0, d = 0.0, limits = { min = -270, max = 270, velocity = 60, acceleration = 120, jerk = 600 } },
+  { name = "wrist_roll", a = 0.35, alpha = -90.0, d = 6.30, limits = { min = -270, max = 270, velocity = 60, acceleration = 120, jerk = 600 } },
+]
+"#;
+
 /// The built-in paper robot.
 pub fn paper_robot() -> Robot {
     Problem::builtin_default().expect("built-in problem is valid").robot
