@@ -3,7 +3,7 @@
 //! A weld is best made flat ("downhand"): the torch axis (the tool's z axis, pointing into the
 //! work) along gravity. Gravity is given in the world frame, the frame after the chain's
 //! leading positioner joints (frame 2 of the paper's table → rotary → tilt → arm chain; see
-//! [`crate::report::world_frame_index`]): it is fixed to the floor, and the positioner turns
+//! [`crate::robot::Robot::world_frame`]): it is fixed to the floor, and the positioner turns
 //! the workpiece under the torch.
 //!
 //! With `u` the torch axis and `g₀ = R_w g` gravity, both in the table (base) frame,

@@ -71,6 +71,13 @@ impl Robot {
         Ok(Configuration::new(&self.chain, &self.chain.joint_vector(q)?))
     }
 
+    /// The index among the chain's frames `0..=n` of the world (floor) frame: the frame after
+    /// the positioner's joints, which lead the chain (0 when the chain does not start with
+    /// one). Gravity and the 3-D view are given in it.
+    pub fn world_frame(&self) -> usize {
+        self.joints.iter().take_while(|joint| joint.positioner).count()
+    }
+
     /// A length that sets the scale of the robot (length unit), at least 1: the sum of |a| and
     /// |d| over the DH rows, see [`Chain::length_scale`].
     pub fn length_scale(&self) -> f64 {

@@ -58,9 +58,10 @@ pub struct QpSettings {
     /// Iteration limit of either solver. Default 50.
     pub max_iterations: u32,
     /// Clarabel's absolute duality gap tolerance (in the program's cost units) and its
-    /// feasibility tolerance. Default 1e-5: 4 interior-point iterations on the shipped problems,
-    /// rates within 1.5e-2 of the rate limits of the exact optimum (1e-4: 3–4 iterations, rates
-    /// within 1.6e-1; 1e-8: 5–6 iterations, within 6e-3).
+    /// feasibility tolerance. Default 3e-5: 4 interior-point iterations on most steps of the
+    /// shipped problems (example 2 from its best_run start: 348 of 400 steps, where 1e-5 takes 5
+    /// on 267 of them), min w within 0.01 in³ of 1e-5's (1e-4: 3–4 iterations, but 1.1 in³ lost
+    /// on example 2; 1e-8: 5–6 iterations). The active-set solver is exact whatever this is.
     pub tolerance: f64,
     /// Clarabel's equilibration of the program's data. Default false: it is computed once,
     /// from the first step's data, and with it the box QP takes 6 iterations instead of 4.
@@ -84,7 +85,7 @@ impl Default for QpSettings {
             safety_distance_deg: VelocityDamper::default().safety_distance_deg,
             acceleration_limits: false,
             max_iterations: 50,
-            tolerance: 1e-5,
+            tolerance: 3e-5,
             equilibration: false,
             iterative_refinement: false,
         }

@@ -8,7 +8,6 @@ use super::parse::Checker;
 use crate::downhand::Downhand;
 use crate::error::{Error, Result};
 use crate::map::DownhandReach;
-use crate::report::world_frame_index;
 use crate::robot::Robot;
 
 /// Largest `weight` accepted (s).
@@ -58,7 +57,7 @@ impl DownhandSpec {
             gravity: gravity / length,
             max_angle: max_angle.to_radians(),
             weight,
-            world_frame: world_frame_index(robot),
+            world_frame: robot.world_frame(),
         })
     }
 }

@@ -18,10 +18,10 @@ const ROTATION_DECIMALS: i32 = 6;
 /// power of ten): far below a pixel, and it keeps the page small.
 const LENGTH_RESOLUTION: f64 = 1e-6;
 
-/// The index of the view's world frame: the number of positioner joints at the start of the
-/// chain (0 when the chain does not start with one). See the module docs of [`super`].
+/// The index of the view's world frame ([`Robot::world_frame`]). See the module docs of
+/// [`super`].
 pub fn world_frame_index(robot: &Robot) -> usize {
-    robot.joints.iter().take_while(|joint| joint.positioner).count()
+    robot.world_frame()
 }
 
 /// The poses of frames `0..=n` at `q` (rad / length unit) relative to the world frame of

@@ -1,15 +1,18 @@
-//! The raw trajectory a controller produced: one record per step, and its CSV; and what a run
-//! made of it ([`ControllerRun`]: the raw trajectory, its smoothed version, how it failed), the
-//! plain data the reports read. Its figures are computed by [`crate::report::RunSummary`],
-//! from [`crate::report::RunSeries::from_trajectory`].
+//! The raw trajectory a controller produced: one record per step, and its CSV; and, in [`run`],
+//! what a run made of it ([`ControllerRun`]: the raw trajectory, its smoothed version, how it
+//! failed), the plain data the reports read. Its figures are computed by
+//! [`crate::report::RunSummary`], from [`crate::report::RunSeries::from_trajectory`].
+
+pub mod run;
+
+pub use run::{ControllerRun, SmoothedRun};
 
 use std::io::Write;
 
 use crate::controller::{ControllerKind, StepStatus};
 use crate::downhand::{Downhand, DownhandStep};
-use crate::error::{Error, Result, RunFailure};
-use crate::output::{OutputFile, csv_write_error};
-use crate::smoothing::{SmoothedTrajectory, SmoothingMetrics, write_smoothed_csv};
+use crate::error::{Error, Result};
+use crate::output::csv_write_error;
 use crate::kinematics::{Chain, JointKind, JointVector};
 use crate::robot::Robot;
 
@@ -171,44 +174,5 @@ impl Trajectory {
             record.downhand = (k + 1 < steps).then(|| DownhandStep::of(angles[k], angles[k + 1], downhand.max_angle));
         }
         self.downhand = Some(*downhand);
-    }
-}
-
-/// A smoothed trajectory and what smoothing cost.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SmoothedRun {
-    /// The jerk-limited trajectory, from rest to rest.
-    pub trajectory: SmoothedTrajectory,
-    /// Its deviation from the seam and from the raw path, added duration and limit usage.
-    pub metrics: SmoothingMetrics,
-}
-
-/// One controller's raw trajectory and, unless smoothing was skipped or failed, its smoothed
-/// version; a run that failed part-way is kept up to the failing step, unsmoothed.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ControllerRun {
-    /// The per-step raw trajectory (up to the failing step when the run failed).
-    pub trajectory: Trajectory,
-    /// The smoothed trajectory, when smoothing was asked for and succeeded.
-    pub smoothed: Option<SmoothedRun>,
-    /// How the run failed part-way, if it did.
-    pub failure: Option<RunFailure>,
-}
-
-impl ControllerRun {
-    /// The run's CSVs, rendered for `robot`: `<controller>.csv` (one row per step, see
-    /// [`Trajectory::write_csv`]) and, when smoothed, `<controller>_smoothed.csv` (see
-    /// [`write_smoothed_csv`]). Fails, writing nothing, on a non-finite value.
-    pub fn csv_files(&self, robot: &Robot) -> Result<Vec<OutputFile>> {
-        let controller = self.trajectory.controller;
-        let mut raw = Vec::new();
-        self.trajectory.write_csv(robot, &mut raw)?;
-        let mut files = vec![OutputFile { name: format!("{controller}.csv"), contents: raw }];
-        if let Some(smoothed) = &self.smoothed {
-            let mut contents = Vec::new();
-            write_smoothed_csv(&mut contents, &smoothed.trajectory, &smoothed.metrics.seam_deviation, robot.length_unit)?;
-            files.push(OutputFile { name: format!("{controller}_smoothed.csv"), contents });
-        }
-        Ok(files)
     }
 }
