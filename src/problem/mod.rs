@@ -217,7 +217,7 @@ impl Problem {
             seam,
             start,
             self.allow_singular_start,
-            self.controller.clone(),
+            self.controller,
             self.smoothing,
         )
     }

@@ -83,7 +83,7 @@ impl Checker<'_> {
 
     /// The error for a setting of `section` that its own check refused.
     pub fn setting(&self, section: &str, fault: SettingFault) -> Error {
-        self.error(&format!("{section}.{}", fault.field), fault.reason)
+        self.error(format!("{section}.{}", fault.field), fault.reason)
     }
 }
 
