@@ -277,7 +277,7 @@ pub fn build_controller(
         ControllerKind::Global => {
             return Err(crate::error::Error::InvalidInput {
                 what: String::from("the global controller"),
-                reason: String::from("it plans the whole seam first: run it through the planner (controller::global::plan_global)"),
+                reason: String::from("it plans the whole seam first: run it through the pipeline (pipeline::run_controller, which calls global::plan_global)"),
             });
         }
     })
