@@ -14,6 +14,90 @@ pub fn limit_allowance(limit: f64) -> f64 {
     LIMIT_TOLERANCE * limit.abs().max(1.0)
 }
 
+/// Which side of a joint's range a violation is on (for rates: positive or negative).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Bound {
+    /// Below the minimum (a rate below −limit).
+    Min,
+    /// Above the maximum (a rate above +limit).
+    Max,
+}
+
+impl Bound {
+    /// `min` or `max`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Min => "min",
+            Self::Max => "max",
+        }
+    }
+}
+
+/// How one joint exceeded a limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointViolation {
+    /// The joint (0-based).
+    pub joint: usize,
+    /// Number of records at which it is beyond the limit.
+    pub steps: usize,
+    /// Its largest excess (rad / length unit, or per s for rates).
+    pub worst: f64,
+    /// The record of the largest excess.
+    pub worst_step: usize,
+    /// The side of the largest excess.
+    pub bound: Bound,
+}
+
+/// How often and how badly one kind of limit (position or rate) was exceeded.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Violations {
+    /// Number of records at which at least one joint is beyond the limit.
+    pub steps: usize,
+    /// Every joint that went beyond, in joint order.
+    pub joints: Vec<JointViolation>,
+}
+
+impl Violations {
+    /// The joint with the largest excess, if any exceeded the limit.
+    pub fn worst(&self) -> Option<&JointViolation> {
+        self.joints.iter().fold(None, |worst: Option<&JointViolation>, v| match worst {
+            Some(w) if w.worst >= v.worst => Some(w),
+            _ => Some(v),
+        })
+    }
+
+    /// Counts the excesses of one record: `excess(j)` is joint `j`'s signed excess over its
+    /// limit and the side, `allowance(j)` what round-off may add.
+    fn add_record(
+        &mut self,
+        step: usize,
+        dof: usize,
+        excess: impl Fn(usize) -> (f64, Bound),
+        allowance: impl Fn(usize) -> f64,
+    ) {
+        let mut any = false;
+        for joint in 0..dof {
+            let (amount, bound) = excess(joint);
+            if amount <= allowance(joint) {
+                continue;
+            }
+            any = true;
+            match self.joints.iter_mut().find(|v| v.joint == joint) {
+                Some(v) => {
+                    v.steps += 1;
+                    if amount > v.worst {
+                        (v.worst, v.worst_step, v.bound) = (amount, step, bound);
+                    }
+                }
+                None => {
+                    self.joints.push(JointViolation { joint, steps: 1, worst: amount, worst_step: step, bound });
+                }
+            }
+        }
+        self.steps += usize::from(any);
+    }
+}
+
 /// Position, rate, acceleration and jerk limits of one joint, in rad (revolute) or length unit
 /// (prismatic) and their time derivatives (per s, s², s³).
 ///
@@ -154,6 +238,34 @@ impl Robot {
     pub fn singular_states(&self, configuration: &Configuration) -> Option<[SingularStateCheck; 3]> {
         let (table, waist, roll) = self.singular_state_axes()?;
         Some(paper_singular_states(configuration.frames(), table, waist, roll, self.length_scale()))
+    }
+
+    /// How often and how badly the states `(q, qd)` (one per record, rad / length unit and
+    /// per s) pass the joints' position and rate limits, beyond [`limit_allowance`] of the
+    /// limit passed: `(position violations, rate violations)`, "steps" counted in records.
+    pub fn limit_violations<'a>(&self, states: impl IntoIterator<Item = (&'a [f64], &'a [f64])>) -> (Violations, Violations) {
+        let dof = self.dof();
+        let limits = |j: usize| &self.joints[j].limits;
+        let mut position = Violations::default();
+        let mut rate = Violations::default();
+        for (step, (q, qd)) in states.into_iter().enumerate() {
+            position.add_record(
+                step,
+                dof,
+                |j| {
+                    let (below, above) = (limits(j).min - q[j], q[j] - limits(j).max);
+                    if below > above { (below, Bound::Min) } else { (above, Bound::Max) }
+                },
+                |j| limit_allowance(if q[j] < limits(j).min { limits(j).min } else { limits(j).max }),
+            );
+            rate.add_record(
+                step,
+                dof,
+                |j| (qd[j].abs() - limits(j).velocity, if qd[j] < 0.0 { Bound::Min } else { Bound::Max }),
+                |j| limit_allowance(limits(j).velocity),
+            );
+        }
+        (position, rate)
     }
 
     /// Names of the joints that violate their position limits at `q`, with the amount

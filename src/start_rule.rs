@@ -40,7 +40,7 @@ use crate::error::{Error, Result};
 use crate::ik::{StartCandidate, start_candidates};
 use crate::kinematics::{JointKind, JointVector};
 use crate::planner::{TrackingLoss, follow_seam};
-use crate::robot::{JointLimits, Robot, limit_allowance};
+use crate::robot::{JointLimits, Robot};
 use crate::run_problem::{RunProblem, StartRule};
 use crate::seam::Seam;
 use crate::smoothing::Smoother;
@@ -356,36 +356,23 @@ fn smooth_candidates(
 /// and a downhand bound the run never reaches or leaves after reaching it (the report's
 /// "held"); `None` when it holds them all.
 fn broken_bound(robot: &Robot, trajectory: &Trajectory) -> Option<String> {
-    // (excess, joint, record index, past the max) of the worst position and rate excesses.
-    let mut worst: [Option<(f64, usize, usize, bool)>; 2] = [None, None];
-    for (index, record) in trajectory.records.iter().enumerate() {
-        for (j, joint) in robot.joints.iter().enumerate() {
-            let limits = joint.limits;
-            let position = (limits.min - record.q[j], record.q[j] - limits.max);
-            let rate = (-limits.velocity - record.rate[j], record.rate[j] - limits.velocity);
-            let passed = if position.0 > position.1 { limits.min } else { limits.max };
-            for (slot, (below, above), limit) in [(0, position, passed), (1, rate, limits.velocity)] {
-                let excess = below.max(above);
-                if excess > limit_allowance(limit) && worst[slot].is_none_or(|(w, ..)| excess > w) {
-                    worst[slot] = Some((excess, j, index, above >= below));
-                }
-            }
-        }
-    }
+    let dof = robot.dof();
+    let states = trajectory.records.iter().map(|r| (&r.q.as_slice()[..dof], &r.rate.as_slice()[..dof]));
+    let (position, rate) = robot.limit_violations(states);
     let mut broken = Vec::new();
-    for (slot, what, per) in [(0, "position limit", ""), (1, "rate limit", "/s")] {
-        let Some((excess, j, index, above)) = worst[slot] else { continue };
-        let joint = &robot.joints[j];
+    for (violations, what, per) in [(&position, "position limit", ""), (&rate, "rate limit", "/s")] {
+        let Some(worst) = violations.worst() else { continue };
+        let joint = &robot.joints[worst.joint];
         let (amount, unit) = match joint.kind {
-            JointKind::Revolute => (excess.to_degrees(), "deg"),
-            JointKind::Prismatic => (excess, robot.length_unit.symbol()),
+            JointKind::Revolute => (worst.worst.to_degrees(), "deg"),
+            JointKind::Prismatic => (worst.worst, robot.length_unit.symbol()),
         };
         broken.push(format!(
             "{what}: joint {} `{}` up to {amount:.4} {unit}{per} past its {} (step {})",
-            j + 1,
+            worst.joint + 1,
             joint.name,
-            if above { "max" } else { "min" },
-            trajectory.records[index].step
+            worst.bound.name(),
+            trajectory.records[worst.worst_step].step
         ));
     }
     if let Some(downhand) = &trajectory.downhand {

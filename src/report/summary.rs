@@ -5,92 +5,7 @@ use super::RunSeries;
 use crate::robot::Robot;
 use crate::smoothing::SmoothingMethod;
 
-pub use crate::robot::LIMIT_TOLERANCE;
-use crate::robot::limit_allowance as allowance;
-
-/// Which side of a joint's range a violation is on (for rates: positive or negative).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Bound {
-    /// Below the minimum (a rate below −limit).
-    Min,
-    /// Above the maximum (a rate above +limit).
-    Max,
-}
-
-impl Bound {
-    /// `min` or `max`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Min => "min",
-            Self::Max => "max",
-        }
-    }
-}
-
-/// How one joint exceeded a limit.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointViolation {
-    /// The joint (0-based).
-    pub joint: usize,
-    /// Number of records at which it is beyond the limit.
-    pub steps: usize,
-    /// Its largest excess (rad / length unit, or per s for rates).
-    pub worst: f64,
-    /// The record of the largest excess.
-    pub worst_step: usize,
-    /// The side of the largest excess.
-    pub bound: Bound,
-}
-
-/// How often and how badly one kind of limit (position or rate) was exceeded.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Violations {
-    /// Number of records at which at least one joint is beyond the limit.
-    pub steps: usize,
-    /// Every joint that went beyond, in joint order.
-    pub joints: Vec<JointViolation>,
-}
-
-impl Violations {
-    /// The joint with the largest excess, if any exceeded the limit.
-    pub fn worst(&self) -> Option<&JointViolation> {
-        self.joints.iter().fold(None, |worst: Option<&JointViolation>, v| match worst {
-            Some(w) if w.worst >= v.worst => Some(w),
-            _ => Some(v),
-        })
-    }
-
-    /// Counts the excesses of one record: `excess(j)` is joint `j`'s signed excess over its
-    /// limit and the side, `allowance(j)` what round-off may add.
-    fn add_record(
-        &mut self,
-        step: usize,
-        dof: usize,
-        excess: impl Fn(usize) -> (f64, Bound),
-        allowance: impl Fn(usize) -> f64,
-    ) {
-        let mut any = false;
-        for joint in 0..dof {
-            let (amount, bound) = excess(joint);
-            if amount <= allowance(joint) {
-                continue;
-            }
-            any = true;
-            match self.joints.iter_mut().find(|v| v.joint == joint) {
-                Some(v) => {
-                    v.steps += 1;
-                    if amount > v.worst {
-                        (v.worst, v.worst_step, v.bound) = (amount, step, bound);
-                    }
-                }
-                None => {
-                    self.joints.push(JointViolation { joint, steps: 1, worst: amount, worst_step: step, bound });
-                }
-            }
-        }
-        self.steps += usize::from(any);
-    }
-}
+pub use crate::robot::{Bound, JointViolation, LIMIT_TOLERANCE, Violations};
 
 /// The largest of a per-joint figure, and which joint has it.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -214,25 +129,8 @@ impl RunSummary {
         let (min_manipulability_step, min_manipulability) = argmin(&run.manipulability);
         let (min_sigma_min_step, min_sigma_min) = argmin(&run.sigma_min);
 
-        let mut position_violations = Violations::default();
-        let mut rate_violations = Violations::default();
-        for (step, (q, qd)) in run.q.iter().zip(&run.qd).enumerate() {
-            position_violations.add_record(
-                step,
-                dof,
-                |j| {
-                    let (below, above) = (limits(j).min - q[j], q[j] - limits(j).max);
-                    if below > above { (below, Bound::Min) } else { (above, Bound::Max) }
-                },
-                |j| allowance(if q[j] < limits(j).min { limits(j).min } else { limits(j).max }),
-            );
-            rate_violations.add_record(
-                step,
-                dof,
-                |j| (qd[j].abs() - limits(j).velocity, if qd[j] < 0.0 { Bound::Min } else { Bound::Max }),
-                |j| allowance(limits(j).velocity),
-            );
-        }
+        let (position_violations, rate_violations) =
+            robot.limit_violations(run.q.iter().zip(&run.qd).map(|(q, qd)| (q.as_slice(), qd.as_slice())));
         let peak_rate_usage = JointPeak::of(
             (0..dof).map(|j| run.qd.iter().map(|qd| qd[j].abs() / limits(j).velocity).fold(0.0, f64::max)),
         );
